@@ -1,0 +1,349 @@
+"""Case files: load, apply ``--set`` overrides, validate every key.
+
+A case file is TOML (DESIGN.md, "Case files"). Keys shared by every kind are in
+``COMMON_SCHEMA``; each validation kind adds its ``geometry`` schema and its metric names
+(gates may only name metrics the kind defines). Any problem is a ``CaseError`` whose text is
+one line: ``<file>: <dotted.key>: <what is wrong>``.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import os
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import tomli_w
+
+ROOT = Path(__file__).resolve().parent.parent
+CASES_DIR = ROOT / "cases"
+
+
+class CaseError(ValueError):
+    """A case file or override is invalid; the message is one line naming file and key."""
+
+
+REQUIRED = object()
+
+
+@dataclass(frozen=True)
+class Field:
+    """One leaf key: ``check`` returns the normalized value or raises ValueError(reason)."""
+
+    check: Callable[[Any], Any]
+    default: Any = REQUIRED
+    doc: str = ""
+
+
+# ---- leaf checks ------------------------------------------------------------------------
+
+def _type_name(v: Any) -> str:
+    return {bool: "boolean", int: "integer", float: "float", str: "string", list: "array",
+            dict: "table"}.get(type(v), type(v).__name__)
+
+
+def number(lo: float | None = None, hi: float | None = None, *, lo_open=False, integer=False):
+    def check(v):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or (integer and not isinstance(v, int)):
+            raise ValueError(f"expected {'an integer' if integer else 'a number'}, got {_type_name(v)} {v!r}")
+        if lo is not None and (v <= lo if lo_open else v < lo):
+            raise ValueError(f"must be {'>' if lo_open else '>='} {lo:g}, got {v!r}")
+        if hi is not None and v > hi:
+            raise ValueError(f"must be <= {hi:g}, got {v!r}")
+        return v if integer else float(v)
+    return check
+
+
+def positive(integer=False):
+    return number(0, lo_open=True, integer=integer)
+
+
+def choice(*options: str):
+    def check(v):
+        if v not in options:
+            raise ValueError(f"expected one of {', '.join(map(repr, options))}, got {v!r}")
+        return v
+    return check
+
+
+def string(v):
+    if not isinstance(v, str):
+        raise ValueError(f"expected a string, got {_type_name(v)} {v!r}")
+    return v
+
+
+def boolean(v):
+    if not isinstance(v, bool):
+        raise ValueError(f"expected true or false, got {_type_name(v)} {v!r}")
+    return v
+
+
+def string_list(v):
+    if not isinstance(v, list) or not all(isinstance(s, str) for s in v):
+        raise ValueError(f"expected an array of strings, got {v!r}")
+    return list(v)
+
+
+def vector(lengths=(2, 3), positive_entries=False):
+    def check(v):
+        if not isinstance(v, list) or len(v) not in lengths or not all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
+            raise ValueError(f"expected an array of {' or '.join(map(str, lengths))} numbers, got {v!r}")
+        if positive_entries and min(v) <= 0:
+            raise ValueError(f"every entry must be > 0, got {v!r}")
+        return [float(x) for x in v]
+    return check
+
+
+def output_times(v):
+    if isinstance(v, int) and not isinstance(v, bool):
+        if v < 1:
+            raise ValueError(f"must be a positive number of outputs, got {v}")
+        return v
+    if isinstance(v, list) and v and all(isinstance(x, (int, float)) and not isinstance(x, bool) and x > 0 for x in v):
+        if sorted(v) != list(v):
+            raise ValueError("output times must be increasing")
+        return [float(x) for x in v]
+    raise ValueError(f"expected a count of outputs or an array of positive times, got {v!r}")
+
+
+def gate_bound(v):
+    if not isinstance(v, dict) or len(v) != 1 or next(iter(v)) not in ("max", "min", "within"):
+        raise ValueError(f"expected {{ max = X }}, {{ min = X }} or {{ within = [lo, hi] }}, got {v!r}")
+    (k, b), = v.items()
+    if k == "within":
+        if not (isinstance(b, list) and len(b) == 2 and all(isinstance(x, (int, float)) for x in b) and b[0] <= b[1]):
+            raise ValueError(f"within needs [lo, hi] with lo <= hi, got {b!r}")
+        return {k: [float(b[0]), float(b[1])]}
+    if isinstance(b, bool) or not isinstance(b, (int, float)):
+        raise ValueError(f"{k} needs a number, got {b!r}")
+    return {k: float(b)}
+
+
+# ---- the common schema ------------------------------------------------------------------
+
+EOS_SCHEMA = {
+    "kind": Field(choice("tait", "linear"), doc="seed eq. 11 (tait) or eq. 12 (linear)"),
+    "rho0": Field(positive(), doc="rest density, kg/m^3"),
+    "sound_speed": Field(positive(), doc="numerical sound speed c0, m/s"),
+    "exponent": Field(number(1, lo_open=False), 7.0, "Tait exponent gamma (seed: 7)"),
+    "clamp_negative": Field(boolean, True, "clamp negative pressure to 0 (free-surface deficiency)"),
+}
+VISCOSITY_SCHEMA = {
+    "kind": Field(choice("none", "seed", "artificial"), doc="seed eqs. 15-16, or Monaghan 1992"),
+    "nu": Field(number(0), None, "kinematic viscosity, m^2/s (seed)"),
+    "alpha": Field(number(0), None, "artificial-viscosity coefficient (artificial)"),
+}
+BOUNDARY_SCHEMA = {
+    "kind": Field(choice("penalty", "wall_particles"),
+                  doc="penalty: seed eq. 17 on the wall SDF (free slip, no wall density); "
+                      "wall_particles: fixed layers, Adami et al. 2012 (no-slip)"),
+    "stiffness": Field(positive(), None, "k_s per unit mass, 1/s^2 (default (c0/dx)^2)"),
+}
+KERNELS_SCHEMA = {
+    "density": Field(choice("poly6", "spiky", "cubic", "wendland_c2"), "poly6"),
+    "pressure": Field(choice("poly6", "spiky", "cubic", "wendland_c2"), "spiky"),
+    "viscosity": Field(choice("poly6", "spiky", "viscosity", "cubic", "wendland_c2"), "viscosity"),
+}
+
+COMMON_SCHEMA: dict[str, Any] = {
+    "kind": Field(string),
+    "description": Field(string),
+    "tags": Field(string_list, []),
+    "dimension": Field(choice(2, 3), 2, "2 or 3; y is vertical in both"),
+    "resolution": {
+        "particles_across": Field(positive(integer=True), doc="particles across the case's characteristic length"),
+        "support_ratio": Field(number(1.0, 6.0, lo_open=True), 3.0, "kernel support radius h / particle spacing"),
+    },
+    "physics": {
+        "gravity": Field(vector(), None, "m/s^2"),
+        "gravity_ramp": Field(number(0), 0.0, "s; gravity ramped smoothly from 0 (Adami et al. 2012)"),
+        "eos": EOS_SCHEMA,
+        "viscosity": VISCOSITY_SCHEMA,
+        "boundary": BOUNDARY_SCHEMA,
+        "pressure_gradient": Field(choice("symmetric", "seed"), "symmetric",
+                                   "symmetric (Monaghan 1992) or the seed's literal eqs. 13-14"),
+        "kernels": KERNELS_SCHEMA,
+    },
+    "time": {
+        "end": Field(positive(), doc="s"),
+        "cfl": Field(positive(), 0.25, "Courant number on the particle spacing"),
+        "outputs": Field(output_times, 20, "count of evenly spaced outputs, or their times (s)"),
+    },
+    "solver": Field(lambda v: _table(v), {}, "solver-specific options, passed through"),
+}
+
+
+def _table(v):
+    if not isinstance(v, dict):
+        raise ValueError(f"expected a table, got {_type_name(v)}")
+    return copy.deepcopy(v)
+
+
+def _validate(raw: dict, schema: dict, prefix: str, errors_at: Callable[[str, str], CaseError]) -> dict:
+    if not isinstance(raw, dict):
+        raise errors_at(prefix.rstrip("."), f"expected a table, got {_type_name(raw)}")
+    out = {}
+    for key in raw:
+        if key not in schema:
+            known = ", ".join(sorted(schema))
+            raise errors_at(prefix + key, f"unknown key (known here: {known})")
+    for key, spec in schema.items():
+        path = prefix + key
+        if isinstance(spec, dict):
+            out[key] = _validate(raw.get(key, {}), spec, path + ".", errors_at)
+            continue
+        if key not in raw:
+            if spec.default is REQUIRED:
+                raise errors_at(path, "missing required key")
+            out[key] = copy.deepcopy(spec.default)
+            continue
+        try:
+            out[key] = spec.check(raw[key])
+        except ValueError as e:
+            raise errors_at(path, str(e)) from None
+    return out
+
+
+@dataclass
+class Case:
+    """A validated case: ``params`` is the full resolved parameter tree."""
+
+    name: str
+    path: Path
+    params: dict
+    overrides: dict = field(default_factory=dict)
+
+    def __getitem__(self, dotted: str) -> Any:
+        node = self.params
+        for part in dotted.split("."):
+            node = node[part]
+        return node
+
+    @property
+    def kind(self) -> str:
+        return self.params["kind"]
+
+    @property
+    def tags(self) -> list[str]:
+        return self.params["tags"]
+
+    def error(self, key: str, msg: str) -> CaseError:
+        return CaseError(f"{self.path}: {key}: {msg}")
+
+    def toml(self) -> str:
+        """The resolved parameters as TOML (None values dropped: TOML has no null)."""
+        return tomli_w.dumps(_drop_none(self.params))
+
+    def digest(self) -> str:
+        """Stable hash of the resolved parameters (identifies identical runs)."""
+        return hashlib.sha256(self.toml().encode()).hexdigest()[:10]
+
+
+def _drop_none(d):
+    if isinstance(d, dict):
+        return {k: _drop_none(v) for k, v in d.items() if v is not None}
+    return d
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """``a.b=value`` -> ("a.b", value); value parsed as TOML, bare words as strings."""
+    key, sep, value = text.partition("=")
+    key = key.strip()
+    if not sep or not key or any(not p for p in key.split(".")):
+        raise CaseError(f"--set {text!r}: expected dotted.key=value")
+    try:
+        return key, tomllib.loads(f"v = {value.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        return key, value.strip()
+
+
+def apply_override(raw: dict, key: str, value: Any) -> None:
+    node = raw
+    parts = key.split(".")
+    for p in parts[:-1]:
+        nxt = node.setdefault(p, {})
+        if not isinstance(nxt, dict):
+            raise CaseError(f"--set {key}: {p!r} is not a table")
+        node = nxt
+    node[parts[-1]] = value
+
+
+def case_path(name: str) -> Path:
+    """A case by name (looked up in cases/ and $SPHBENCH_CASES) or by path to a .toml file."""
+    p = Path(name)
+    if p.suffix == ".toml":
+        if not p.is_file():
+            raise CaseError(f"{name}: no such case file")
+        return p
+    for d in case_dirs():
+        cand = d / f"{name}.toml"
+        if cand.is_file():
+            return cand
+    known = ", ".join(sorted(case_names())) or "none"
+    raise CaseError(f"unknown case {name!r} (known: {known})")
+
+
+def case_dirs() -> list[Path]:
+    extra = [Path(d) for d in os.environ.get("SPHBENCH_CASES", "").split(os.pathsep) if d]
+    return extra + [CASES_DIR]
+
+
+def case_names() -> list[str]:
+    seen = []
+    for d in case_dirs():
+        for f in sorted(d.glob("*.toml")):
+            if f.stem not in seen:
+                seen.append(f.stem)
+    return seen
+
+
+def load(name: str, overrides: list[str] | dict | None = None) -> Case:
+    """Load, override and validate a case; the kind's own schema comes from its validation."""
+    from .validations import get_kind  # validations depend on case, not the other way
+
+    path = case_path(name)
+
+    def at(key: str, msg: str) -> CaseError:
+        return CaseError(f"{path}: {key}: {msg}")
+
+    try:
+        raw = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as e:
+        raise CaseError(f"{path}: not valid TOML: {e}") from None
+    items = overrides.items() if isinstance(overrides, dict) else [parse_override(o) for o in overrides or []]
+    applied = {}
+    for key, value in items:
+        apply_override(raw, key, value)
+        applied[key] = value
+    if not isinstance(raw.get("kind"), str):
+        raise at("kind", "missing required key (a string naming the validation kind)")
+    try:
+        kind = get_kind(raw["kind"])
+    except KeyError as e:
+        raise at("kind", str(e.args[0])) from None
+    schema = dict(COMMON_SCHEMA, geometry=kind.GEOMETRY_SCHEMA, gates=None)
+    gates = raw.pop("gates", {})
+    schema.pop("gates")
+    params = _validate(raw, schema, "", at)
+    params["gates"] = _validate_gates(gates, kind.METRICS, at)
+    case = Case(name=path.stem, path=path, params=params, overrides=applied)
+    kind.check_case(case)
+    return case
+
+
+def _validate_gates(gates, metrics: dict, at) -> dict:
+    if not isinstance(gates, dict):
+        raise at("gates", "expected a table of metric = { max | min | within }")
+    out = {}
+    for metric, bound in gates.items():
+        if metric not in metrics:
+            raise at(f"gates.{metric}", f"unknown metric (this kind defines: {', '.join(metrics)})")
+        try:
+            out[metric] = gate_bound(bound)
+        except ValueError as e:
+            raise at(f"gates.{metric}", str(e)) from None
+    return out

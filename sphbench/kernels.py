@@ -1,0 +1,183 @@
+"""SPH smoothing kernels: one definition for the Python API and the compiled solver loops.
+
+Convention: ``h`` is the **support radius** for every kernel (W = 0 for r >= h), the seed
+note's R. Constants are derived for that convention (q = r/h) and checked by quadrature in
+the tests; the reference-dossier section 4 lists them per code.
+
+Every kernel provides its value ``w``, radial derivative ``dw_dr`` (the gradient is
+``dw_dr(r) * x/r``) and Laplacian ``laplacian``. The Laplacian is the exact radial Laplacian
+``W'' + (d-1) W'/r`` except for the 2D viscosity kernel, see ``_VISC_LAP2``.
+
+The compiled loops call ``kernel_w`` / ``kernel_dw`` / ``kernel_lap`` with an integer
+kernel id (``ids()``), so the solver and the Python API evaluate the same formulas.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+POLY6, SPIKY, VISCOSITY, CUBIC, WENDLAND_C2 = 0, 1, 2, 3, 4
+_NAMES = {"poly6": POLY6, "spiky": SPIKY, "viscosity": VISCOSITY, "cubic": CUBIC,
+          "wendland_c2": WENDLAND_C2}
+
+PI = math.pi
+# The 2D viscosity-kernel "Laplacian" used by codes (dossier 4, item 1) is 40/(pi h^5)(h-r),
+# not the Laplacian of the 2D-normalised kernel (that one is singular, ~1/r^3). It is the 2D
+# analogue of the seed's 3D form 45/(pi h^6)(h-r): both are the positive linear operator with
+# second moment  int r^2 lap(r) dV = 2d, i.e. exact for quadratic fields. We use it in 2D and
+# say so; the exact 2D Laplacian is in ``viscosity_laplacian_exact_2d``.
+_VISC_LAP2 = 40.0 / PI
+
+
+@njit(cache=True, inline="always")
+def kernel_w(kid, dim, r, h):
+    """Kernel value W(r, h)."""
+    if r >= h:
+        return 0.0
+    q = r / h
+    if kid == POLY6:  # seed/Mueller 2003: (h^2 - r^2)^3
+        k = 4.0 / (PI * h**8) if dim == 2 else 315.0 / (64.0 * PI * h**9)
+        d = h * h - r * r
+        return k * d * d * d
+    if kid == SPIKY:  # seed eq. 6; 3D constant seed, 2D derived (dossier 4)
+        k = 10.0 / (PI * h**5) if dim == 2 else 15.0 / (PI * h**6)
+        d = h - r
+        return k * d * d * d
+    if kid == VISCOSITY:  # seed eq. 8; 3D constant seed, 2D derived (dossier 4)
+        if r == 0.0:
+            return math.inf
+        k = 10.0 / (3.0 * PI * h * h) if dim == 2 else 15.0 / (2.0 * PI * h**3)
+        return k * (-r**3 / (2.0 * h**3) + r * r / (h * h) + h / (2.0 * r) - 1.0)
+    if kid == CUBIC:  # M4 spline in support-radius form (SPlisHSPlasH SPHKernels.h)
+        k = 40.0 / (7.0 * PI * h * h) if dim == 2 else 8.0 / (PI * h**3)
+        if q <= 0.5:
+            return k * (6.0 * (q**3 - q * q) + 1.0)
+        return k * 2.0 * (1.0 - q) ** 3
+    # Wendland C2 (Wendland 1995; Dehnen & Aly 2012), support-radius form
+    k = 7.0 / (PI * h * h) if dim == 2 else 21.0 / (2.0 * PI * h**3)
+    return k * (1.0 - q) ** 4 * (1.0 + 4.0 * q)
+
+
+@njit(cache=True, inline="always")
+def kernel_dw(kid, dim, r, h):
+    """Radial derivative dW/dr; the gradient is dW/dr * x / r."""
+    if r >= h:
+        return 0.0
+    q = r / h
+    if kid == POLY6:
+        k = 4.0 / (PI * h**8) if dim == 2 else 315.0 / (64.0 * PI * h**9)
+        d = h * h - r * r
+        return -6.0 * k * r * d * d
+    if kid == SPIKY:  # seed eq. 7
+        k = 10.0 / (PI * h**5) if dim == 2 else 15.0 / (PI * h**6)
+        d = h - r
+        return -3.0 * k * d * d
+    if kid == VISCOSITY:
+        if r == 0.0:
+            return -math.inf
+        k = 10.0 / (3.0 * PI * h * h) if dim == 2 else 15.0 / (2.0 * PI * h**3)
+        return k * (-1.5 * r * r / h**3 + 2.0 * r / (h * h) - h / (2.0 * r * r))
+    if kid == CUBIC:
+        k = 40.0 / (7.0 * PI * h * h) if dim == 2 else 8.0 / (PI * h**3)
+        if q <= 0.5:
+            return k / h * (18.0 * q * q - 12.0 * q)
+        return -k / h * 6.0 * (1.0 - q) ** 2
+    k = 7.0 / (PI * h * h) if dim == 2 else 21.0 / (2.0 * PI * h**3)
+    return -k / h * 20.0 * q * (1.0 - q) ** 3
+
+
+@njit(cache=True, inline="always")
+def kernel_lap(kid, dim, r, h):
+    """Laplacian of W: exact W'' + (d-1) W'/r, except the 2D viscosity kernel (module doc)."""
+    if r >= h:
+        return 0.0
+    q = r / h
+    if kid == POLY6:  # -6K (h^2-r^2)(d h^2 - (d+4) r^2)
+        k = 4.0 / (PI * h**8) if dim == 2 else 315.0 / (64.0 * PI * h**9)
+        d = h * h - r * r
+        return -6.0 * k * d * (dim * h * h - (dim + 4) * r * r)
+    if kid == SPIKY:  # 6K(h-r) - 3K(d-1)(h-r)^2/r, singular at r = 0
+        k = 10.0 / (PI * h**5) if dim == 2 else 15.0 / (PI * h**6)
+        d = h - r
+        if r == 0.0:
+            return -math.inf
+        return 6.0 * k * d - 3.0 * k * (dim - 1) * d * d / r
+    if kid == VISCOSITY:  # seed eq. 9 in 3D (exact); 2D: see _VISC_LAP2
+        if dim == 2:
+            return _VISC_LAP2 / h**5 * (h - r)
+        return 45.0 / (PI * h**6) * (h - r)
+    if kid == CUBIC:
+        k = 40.0 / (7.0 * PI * h * h) if dim == 2 else 8.0 / (PI * h**3)
+        if q <= 0.5:
+            return k / (h * h) * (36.0 * q - 12.0 + (dim - 1) * (18.0 * q - 12.0))
+        return k / (h * h) * (12.0 * (1.0 - q) - (dim - 1) * 6.0 * (1.0 - q) ** 2 / q)
+    k = 7.0 / (PI * h * h) if dim == 2 else 21.0 / (2.0 * PI * h**3)
+    return k / (h * h) * (20.0 * (1.0 - q) ** 2 * (4.0 * q - 1.0) - 20.0 * (dim - 1) * (1.0 - q) ** 3)
+
+
+def viscosity_laplacian_exact_2d(r, h):
+    """Exact Laplacian of the 2D viscosity kernel (dossier 4, item 1): (5/(3 pi h^5))(h^4/r^3 + 8h - 9r)."""
+    r = np.asarray(r, dtype=float)
+    with np.errstate(divide="ignore"):
+        out = 5.0 / (3.0 * PI * h**5) * (h**4 / r**3 + 8.0 * h - 9.0 * r)
+    return np.where(r < h, out, 0.0)
+
+
+@njit(cache=True)
+def _apply(which, kid, dim, r, h):
+    out = np.empty(r.size)
+    flat = r.ravel()
+    for i in range(flat.size):
+        if which == 0:
+            out[i] = kernel_w(kid, dim, flat[i], h)
+        elif which == 1:
+            out[i] = kernel_dw(kid, dim, flat[i], h)
+        else:
+            out[i] = kernel_lap(kid, dim, flat[i], h)
+    return out
+
+
+@dataclass(frozen=True)
+class Kernel:
+    """A kernel of one dimension; methods are vectorized over ``r`` (numpy arrays)."""
+
+    name: str
+    dim: int
+    kid: int
+
+    def _eval(self, which: int, r, h: float) -> np.ndarray:
+        r = np.asarray(r, dtype=np.float64)
+        return _apply(which, self.kid, self.dim, np.ascontiguousarray(r), float(h)).reshape(r.shape)
+
+    def w(self, r, h: float) -> np.ndarray:
+        return self._eval(0, r, h)
+
+    def dw_dr(self, r, h: float) -> np.ndarray:
+        return self._eval(1, r, h)
+
+    def laplacian(self, r, h: float) -> np.ndarray:
+        return self._eval(2, r, h)
+
+
+def names() -> list[str]:
+    """Names accepted by ``get``."""
+    return list(_NAMES)
+
+
+def kernel_id(name: str) -> int:
+    """Integer id used by the compiled loops."""
+    try:
+        return _NAMES[name]
+    except KeyError:
+        raise ValueError(f"unknown kernel {name!r}; known: {', '.join(_NAMES)}") from None
+
+
+def get(name: str, dim: int) -> Kernel:
+    """The kernel ``name`` in ``dim`` (2 or 3) dimensions."""
+    if dim not in (2, 3):
+        raise ValueError(f"kernels are defined in 2 and 3 dimensions, not {dim}")
+    return Kernel(name, dim, kernel_id(name))

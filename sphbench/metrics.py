@@ -1,0 +1,29 @@
+"""Error norms and reductions shared by the validations."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def rel_l2(value, reference) -> float:
+    """Relative L2 error ||value - reference|| / ||reference|| (nan if there is nothing to compare)."""
+    value, reference = np.asarray(value, float), np.asarray(reference, float)
+    norm = np.sqrt(np.sum(reference**2))
+    if value.size == 0 or norm == 0:
+        return float("nan")
+    return float(np.sqrt(np.sum((value - reference) ** 2)) / norm)
+
+
+def binned_mean(coord, values, edges) -> np.ndarray:
+    """Mean of ``values`` in each bin of ``coord`` (nan for empty bins)."""
+    coord, values = np.asarray(coord, float), np.asarray(values, float)
+    idx = np.digitize(coord, edges) - 1
+    ok = (idx >= 0) & (idx < len(edges) - 1)
+    sums = np.bincount(idx[ok], weights=values[ok], minlength=len(edges) - 1)
+    counts = np.bincount(idx[ok], minlength=len(edges) - 1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
+
+
+def speeds(velocities) -> np.ndarray:
+    return np.sqrt(np.sum(np.asarray(velocities, float) ** 2, axis=1))

@@ -1,0 +1,183 @@
+"""Neighbour search by spatial hashing (seed note, section 3).
+
+Space is cut into cells of edge >= h; each cell's integer coordinates are hashed into a
+table (Teschner et al. 2003, "Optimized spatial hashing for collision detection of
+deformable objects"), and particles are counting-sorted by bucket so a bucket's particles
+are contiguous. The neighbours of i are found in the 3^d cells around its own. Two cells can
+share a bucket; buckets are visited once each per particle and every candidate's distance
+is checked, so a collision costs time, never correctness.
+
+Periodic axes (``period[k] > 0``) wrap cell coordinates modulo the number of cells along
+that axis and use the minimum-image displacement; the period must be at least 2h.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+_P = (73856093, 19349663, 83492791)
+
+
+def table_size(n: int) -> int:
+    """Hash table size: the power of two at least 2n (and at least 64)."""
+    return 1 << max(6, int(2 * max(n, 1) - 1).bit_length())
+
+
+def cell_geometry(h: float, period: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Cell edge per axis and cell count per periodic axis (0 on open axes)."""
+    period = np.asarray(period, dtype=np.float64)
+    if np.any((period > 0) & (period < 2 * h)):
+        raise ValueError(f"a periodic length must be at least twice the support radius {h:g}")
+    ncell = np.where(period > 0, np.floor(period / h), 0).astype(np.int64)
+    edge = np.where(period > 0, period / np.maximum(ncell, 1), h)
+    return edge, ncell
+
+
+@njit(cache=True, inline="always")
+def _bucket(c0, c1, c2, mask):
+    return ((c0 * 73856093) ^ (c1 * 19349663) ^ (c2 * 83492791)) & mask
+
+
+@njit(cache=True, parallel=True)
+def hash_particles(pos, origin, edge, ncell, mask):
+    """Cell coordinates (n, 3) and bucket of each particle."""
+    n, dim = pos.shape
+    cells = np.zeros((n, 3), dtype=np.int64)
+    buckets = np.empty(n, dtype=np.int64)
+    for i in prange(n):
+        for k in range(dim):
+            c = int(np.floor((pos[i, k] - origin[k]) / edge[k]))
+            if ncell[k] > 0:
+                c = c % ncell[k]
+            cells[i, k] = c
+        buckets[i] = _bucket(cells[i, 0], cells[i, 1], cells[i, 2], mask)
+    return cells, buckets
+
+
+@njit(cache=True)
+def counting_sort(buckets, nbuckets):
+    """Stable order of particles by bucket, and each bucket's start (size nbuckets + 1)."""
+    n = buckets.size
+    start = np.zeros(nbuckets + 1, dtype=np.int64)
+    for i in range(n):
+        start[buckets[i] + 1] += 1
+    for b in range(nbuckets):
+        start[b + 1] += start[b]
+    fill = start[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        b = buckets[i]
+        order[fill[b]] = i
+        fill[b] += 1
+    return order, start
+
+
+@njit(cache=True, inline="always")
+def min_image(d, period_k):
+    if period_k > 0.0:
+        d -= period_k * np.rint(d / period_k)
+    return d
+
+
+@njit(cache=True, inline="always")
+def _offset_bucket(cells, i, o, dim, ncell, mask):
+    """Bucket of the cell at offset number o (base-3 digits -1, 0, 1 per axis) from i's cell."""
+    c0 = c1 = c2 = 0
+    rem = o
+    for k in range(dim):
+        ck = cells[i, k] + rem % 3 - 1
+        rem //= 3
+        if ncell[k] > 0:
+            ck = ck % ncell[k]
+        if k == 0:
+            c0 = ck
+        elif k == 1:
+            c1 = ck
+        else:
+            c2 = ck
+    return _bucket(c0, c1, c2, mask)
+
+
+@njit(cache=True, parallel=True)
+def find_neighbors(pos, cells, start, mask, ncell, period, h, maxnb, nbr, count):
+    """Fill ``nbr[i, :count[i]]`` with the j != i within distance < h.
+
+    ``pos`` and ``cells`` must be in bucket order (as ``start`` describes). Returns the
+    largest neighbour count seen; if it exceeds ``maxnb`` the lists are truncated and the
+    caller must retry with a larger ``maxnb``.
+    """
+    n, dim = pos.shape
+    h2 = h * h
+    noff = 3**dim
+    worst = 0
+    for i in prange(n):
+        c = 0
+        for o in range(noff):
+            b = _offset_bucket(cells, i, o, dim, ncell, mask)
+            dup = False
+            for o2 in range(o):  # collisions are rare: recomputing beats a per-particle buffer
+                if _offset_bucket(cells, i, o2, dim, ncell, mask) == b:
+                    dup = True
+                    break
+            if dup:
+                continue
+            for j in range(start[b], start[b + 1]):
+                if j == i:
+                    continue
+                r2 = 0.0
+                for k in range(dim):
+                    d = min_image(pos[i, k] - pos[j, k], period[k])
+                    r2 += d * d
+                if r2 < h2:
+                    if c < maxnb:
+                        nbr[i, c] = j
+                    c += 1
+        count[i] = c
+        worst = max(worst, c)
+    return worst
+
+
+class CellList:
+    """Bucket-sorted view of a particle set; ``order`` maps sorted index -> input index."""
+
+    def __init__(self, positions: np.ndarray, h: float, period=None, origin=None):
+        pos = np.ascontiguousarray(positions, dtype=np.float64)
+        n, dim = pos.shape
+        self.h = float(h)
+        self.period = np.zeros(dim) if period is None else np.asarray(period, dtype=np.float64)
+        self.origin = pos.min(axis=0) if origin is None else np.asarray(origin, dtype=np.float64)
+        if n == 0:
+            self.origin = np.zeros(dim)
+        edge, self.ncell = cell_geometry(self.h, self.period)
+        self.mask = table_size(n) - 1
+        cells, buckets = hash_particles(pos, self.origin, edge, self.ncell, self.mask)
+        self.order, self.start = counting_sort(buckets, self.mask + 1)
+        self.positions = pos[self.order]
+        self.cells = cells[self.order]
+
+    def neighbors(self, maxnb: int = 64) -> tuple[np.ndarray, np.ndarray]:
+        """Padded neighbour lists in sorted indices: (nbr (n, maxnb), count (n,))."""
+        n = self.positions.shape[0]
+        while True:
+            nbr = np.empty((n, maxnb), dtype=np.int64)
+            count = np.empty(n, dtype=np.int64)
+            worst = find_neighbors(self.positions, self.cells, self.start, self.mask,
+                                   self.ncell, self.period, self.h, maxnb, nbr, count)
+            if worst <= maxnb:
+                return nbr, count
+            maxnb = int(worst * 1.25) + 1
+
+
+def neighbor_pairs(positions: np.ndarray, h: float, period=None, origin=None) -> set[tuple[int, int]]:
+    """All pairs (i, j), i < j, of input indices closer than h (for tests and diagnostics)."""
+    cl = CellList(positions, h, period, origin)
+    nbr, count = cl.neighbors()
+    order = cl.order
+    pairs = set()
+    for i in range(len(order)):
+        for j in nbr[i, : count[i]]:
+            a, b = int(order[i]), int(order[j])
+            if a < b:
+                pairs.add((a, b))
+    return pairs

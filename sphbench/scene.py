@@ -1,0 +1,115 @@
+"""The solver-neutral Scene: what a validation asks a solver to simulate.
+
+Everything is SI. y (axis 1) is vertical in 2D and 3D. A term that is None is absent from the
+scene and a solver must not build it ("model only what a scene needs").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .sdf import BoxContainer
+
+
+@dataclass(frozen=True)
+class EOS:
+    kind: str  # "tait" (seed eq. 11) or "linear" (seed eq. 12)
+    rho0: float
+    sound_speed: float
+    exponent: float = 7.0
+    clamp_negative: bool = True
+
+
+@dataclass(frozen=True)
+class Viscosity:
+    kind: str  # "seed" (eqs. 15-16) or "artificial" (Monaghan 1992)
+    nu: float | None = None
+    alpha: float | None = None
+
+
+@dataclass(frozen=True)
+class Boundary:
+    kind: str  # "penalty" (seed eq. 17)
+    stiffness: float | None = None
+
+
+@dataclass(frozen=True)
+class Physics:
+    eos: EOS
+    boundary: Boundary
+    gravity: np.ndarray | None = None
+    gravity_ramp: float = 0.0
+    viscosity: Viscosity | None = None
+    pressure_gradient: str = "symmetric"
+    kernels: dict = field(default_factory=lambda: {"density": "poly6", "pressure": "spiky",
+                                                   "viscosity": "viscosity"})
+
+
+@dataclass(frozen=True)
+class Scene:
+    dimension: int
+    spacing: float            # initial particle spacing dx, m
+    support_radius: float     # kernel support h, m
+    positions: np.ndarray     # (n, d) initial fluid particle positions
+    velocities: np.ndarray    # (n, d)
+    mass: float               # per particle, kg (per m^(3-d) in 2D)
+    container: BoxContainer
+    period: np.ndarray        # (d,) periodic length per axis, 0 = not periodic
+    physics: Physics
+    end_time: float
+    cfl: float
+    output_times: np.ndarray
+
+    @property
+    def n_particles(self) -> int:
+        return self.positions.shape[0]
+
+    def requirements(self) -> dict[str, object]:
+        """What a solver must be able to model for this scene (checked against capabilities)."""
+        p = self.physics
+        req: dict[str, object] = {
+            "dimension": self.dimension,
+            "eos": p.eos.kind,
+            "boundary": p.boundary.kind,
+            "pressure_gradient": p.pressure_gradient,
+        }
+        if p.viscosity is not None:
+            req["viscosity"] = p.viscosity.kind
+        if np.any(self.period > 0):
+            req["periodic"] = True
+        if p.gravity_ramp > 0:
+            req["gravity_ramp"] = True
+        return req
+
+
+def lattice(lo, hi, dx: float) -> np.ndarray:
+    """Particles at cell centres of a regular lattice of spacing dx filling the box [lo, hi]."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    counts = np.maximum(np.rint((hi - lo) / dx).astype(int), 1)
+    axes = [lo[k] + (np.arange(counts[k]) + 0.5) * dx for k in range(lo.size)]
+    grid = np.meshgrid(*axes, indexing="ij")
+    return np.stack([g.ravel() for g in grid], axis=1)
+
+
+def wall_lattice(lo, hi, walled, dx: float, layers: int) -> np.ndarray:
+    """Wall particles: ``layers`` lattice layers outside the box [lo, hi] on walled axes,
+    aligned with ``lattice(lo, hi, dx)`` so fluid and wall particles keep spacing dx."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    walled = np.asarray(walled, bool)
+    ext = np.where(walled, layers * dx, 0.0)
+    counts = np.rint((hi - lo + 2 * ext) / dx).astype(int)
+    pts = lattice(lo - ext, lo - ext + counts * dx, dx)
+    outside = np.any(walled & ((pts < lo) | (pts > hi)), axis=1)
+    return pts[outside]
+
+
+def as_vector(v, dim: int, what: str) -> np.ndarray:
+    """A 2-vector extends to 3D with z = 0; anything else must have ``dim`` entries."""
+    v = np.asarray(v, dtype=np.float64)
+    if v.size == dim:
+        return v
+    if v.size == 2 and dim == 3:
+        return np.append(v, 0.0)
+    raise ValueError(f"{what} has {v.size} components for a {dim}D case")

@@ -1,0 +1,56 @@
+"""Walls as signed distance fields (SDF).
+
+Sign convention (seed eq. 17): phi > 0 in the fluid region, phi < 0 inside the solid, and
+grad(phi) points from the solid into the fluid; ``-grad(phi)`` is the seed's "direction from
+the exterior to the interior of the object". Only a box container exists so far; its
+periodic axes have no walls.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, inline="always")
+def box_container_sdf(x, lo, hi, walled):
+    """(phi, axis, sign) for the inside of the box [lo, hi], walls on axes where ``walled``.
+
+    grad(phi) is ``sign`` along ``axis`` (axis -1: no wall, phi = inf).
+    """
+    phi = np.inf
+    axis = -1
+    sign = 0.0
+    for k in range(x.size):
+        if not walled[k]:
+            continue
+        d_lo = x[k] - lo[k]
+        d_hi = hi[k] - x[k]
+        if d_lo < phi:
+            phi, axis, sign = d_lo, k, 1.0
+        if d_hi < phi:
+            phi, axis, sign = d_hi, k, -1.0
+    return phi, axis, sign
+
+
+@njit(cache=True)
+def _box_phi_many(x, lo, hi, walled):
+    out = np.empty(x.shape[0])
+    for i in range(x.shape[0]):
+        out[i] = box_container_sdf(x[i], lo, hi, walled)[0]
+    return out
+
+
+@dataclass(frozen=True)
+class BoxContainer:
+    """The fluid is inside the axis-aligned box [lo, hi]; ``walled[k]`` is False on periodic axes."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+    walled: np.ndarray
+
+    def phi(self, x: np.ndarray) -> np.ndarray:
+        """Signed distance to the nearest wall for points x (n, d)."""
+        return _box_phi_many(np.ascontiguousarray(x, dtype=np.float64), self.lo, self.hi, self.walled)

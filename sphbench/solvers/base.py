@@ -1,0 +1,92 @@
+"""The solver contract (DESIGN.md, "The solver contract").
+
+A solver receives a solver-neutral Scene, integrates it, and hands back Frames in SI units.
+It never computes errors or plots; validations never know which solver ran.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import ClassVar, Protocol, runtime_checkable
+
+import numpy as np
+
+from ..scene import Scene
+
+
+class SolverError(RuntimeError):
+    """A solver cannot run a scene (refused, bad option, or failed); message is one line."""
+
+
+@dataclass(frozen=True)
+class Capabilities:
+    """What a solver can model; each field lists the accepted values of a scene requirement."""
+
+    dimension: frozenset = frozenset({2, 3})
+    eos: frozenset = frozenset()
+    boundary: frozenset = frozenset()
+    viscosity: frozenset = frozenset()
+    pressure_gradient: frozenset = frozenset()
+    periodic: bool = False
+    gravity_ramp: bool = False
+
+    def missing(self, requirements: dict[str, object]) -> list[str]:
+        """Sentences naming each requirement this solver cannot meet (empty: it can run)."""
+        out = []
+        for key, value in requirements.items():
+            have = getattr(self, key, None)
+            if isinstance(have, bool):
+                if value and not have:
+                    out.append(f"{key.replace('_', ' ')} is not supported")
+            elif have is None or value not in have:
+                offered = ", ".join(sorted(map(str, have))) if have else "none"
+                out.append(f"{key.replace('_', ' ')} {value!r} is not supported (supported: {offered})")
+        return out
+
+    def describe(self) -> str:
+        parts = [f"{'/'.join(map(str, sorted(self.dimension)))}D"]
+        for key in ("eos", "boundary", "viscosity", "pressure_gradient"):
+            vals = getattr(self, key)
+            if vals:
+                parts.append(f"{key.replace('_', ' ')}: {', '.join(sorted(vals))}")
+        flags = [k.replace("_", " ") for k in ("periodic", "gravity_ramp") if getattr(self, k)]
+        if flags:
+            parts.append(", ".join(flags))
+        return "; ".join(parts)
+
+
+@dataclass
+class Frame:
+    """Fluid particle state at one time, in SI units, in the scene's particle order."""
+
+    time: float
+    positions: np.ndarray   # (n, d) m
+    velocities: np.ndarray  # (n, d) m/s
+    density: np.ndarray     # (n,) kg/m^3
+    pressure: np.ndarray    # (n,) Pa
+    extra: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+@dataclass
+class Stats:
+    """Cost of a run so far."""
+
+    steps: int = 0
+    dt_min: float = float("nan")
+    dt_max: float = float("nan")
+    compile_s: float = 0.0       # one-off JIT/cache-load time, excluded from stepping
+    stepping_s: float = 0.0      # wall time inside advance()
+    threads: int = 1
+    dt_limiter_counts: dict[str, int] = field(default_factory=dict)
+
+
+@runtime_checkable
+class Solver(Protocol):
+    name: ClassVar[str]
+    capabilities: ClassVar[Capabilities]
+
+    def __init__(self, options: dict | None = None) -> None: ...
+    def version(self) -> str: ...
+    def start(self, scene: Scene) -> None: ...
+    def advance(self, t: float) -> Frame: ...
+    def stats(self) -> Stats: ...

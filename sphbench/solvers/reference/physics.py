@@ -1,0 +1,312 @@
+"""Compiled loops of the reference solver: the seed note's weakly compressible SPH.
+
+All forces are computed per unit mass (accelerations), which is how the seed note's
+dimensional question about k_s (after eq. 17) is resolved: dividing every force of
+section 2 by the particle mass makes every term an acceleration, and k_s becomes a stiffness
+per unit mass, dimension T^-2 (1/s^2).
+
+The viscous term is +mu lap(u) in the momentum equation, with u the velocity relative to
+particle i (seed eq. 16 says "u is the relative velocity"): it damps velocity differences.
+The seed's eq. 15 sign (-mu lap u) would amplify them; the test
+``test_seed_viscosity_damps_relative_motion`` pins the sign we chose.
+
+Wall particles (boundary kind ``wall_particles``) follow Adami, Hu & Adams (2012): fixed
+particles that take part in the density sum, whose pressure is extrapolated from the fluid
+(their eq. 27, static wall) and whose velocity in viscous terms is the mirrored fluid
+velocity (their eqs. 22-23), which gives no-slip. The penalty force (seed eq. 17) cannot
+give no-slip: it only pushes along the wall normal.
+
+The state arrays (fluid and wall particles together) are kept in neighbour-search (bucket)
+order; ``ids`` maps back to the scene's order (fluid first, then walls).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ...kernels import kernel_dw, kernel_lap, kernel_w
+from ...neighbors import counting_sort, find_neighbors, hash_particles, min_image
+from ...sdf import box_container_sdf
+
+# float parameters
+H, DX, MASS, RHO0, C0, GAMMA, NU, ALPHA, KS, RP, RAMP, CFL = range(12)
+N_FLOAT = 12
+# integer parameters
+K_DENS, K_PRES, K_VISC, EOS_KIND, VISC_KIND, PGRAD, CLAMP, HAS_GRAVITY, PENALTY = range(9)
+N_INT = 9
+EOS_TAIT, EOS_LINEAR = 0, 1
+VISC_NONE, VISC_SEED, VISC_ARTIFICIAL = 0, 1, 2
+PGRAD_SYMMETRIC, PGRAD_SEED = 0, 1
+# time-step limiters, counted per step
+LIM_ACOUSTIC, LIM_FORCE, LIM_VISCOUS, LIM_OUTPUT = range(4)
+# status codes of advance_to
+OK, NONFINITE = 0, 1
+
+
+@njit(cache=True, parallel=True)
+def density_pass(x, wall, nbr, count, period, fp, ip, rho):
+    """Density by summation, seed eq. 2: rho_i = sum_j m_j W_ij (self term included; wall
+    particles count as neighbours, their own density comes from ``wall_pass``)."""
+    n, dim = x.shape
+    h, m, kid = fp[H], fp[MASS], ip[K_DENS]
+    w0 = kernel_w(kid, dim, 0.0, h)
+    for i in prange(n):
+        if wall[i]:
+            continue
+        s = w0
+        for c in range(count[i]):
+            j = nbr[i, c]
+            r2 = 0.0
+            for k in range(dim):
+                d = min_image(x[i, k] - x[j, k], period[k])
+                r2 += d * d
+            s += kernel_w(kid, dim, math.sqrt(r2), h)
+        rho[i] = m * s
+
+
+@njit(cache=True, parallel=True)
+def eos_pass(rho, fp, ip, p):
+    """Pressure from density: Tait-like seed eq. 11 with k = rho0 c0^2 / gamma (Batchelor 1967;
+    dossier section 2), or linear seed eq. 12 with k = c0^2."""
+    rho0, c0, gamma = fp[RHO0], fp[C0], fp[GAMMA]
+    for i in prange(rho.size):
+        if ip[EOS_KIND] == EOS_TAIT:
+            val = rho0 * c0 * c0 / gamma * ((rho[i] / rho0) ** gamma - 1.0)
+        else:
+            val = c0 * c0 * (rho[i] - rho0)
+        if ip[CLAMP] and val < 0.0:
+            val = 0.0
+        p[i] = val
+
+
+@njit(cache=True, parallel=True)
+def wall_pass(t, x, v, wall, rho, p, nbr, count, period, fp, ip, gravity, vb):
+    """Adami et al. (2012) wall particles: pressure p_w = (sum_f p_f W + g . sum_f rho_f
+    (x_w - x_f) W) / sum_f W (their eq. 27, wall at rest), density from the inverse EOS, and
+    the no-slip velocity vb_w = -(sum_f v_f W)/(sum_f W) (eqs. 22-23). ``vb`` is the velocity
+    a particle shows its neighbours in viscous terms (its own velocity for fluid)."""
+    n, dim = x.shape
+    h, kid = fp[H], ip[K_DENS]
+    gfac = gravity_factor(t, fp[RAMP]) if ip[HAS_GRAVITY] else 0.0
+    rho0, c0, gamma = fp[RHO0], fp[C0], fp[GAMMA]
+    for i in prange(n):
+        if not wall[i]:
+            for k in range(dim):
+                vb[i, k] = v[i, k]
+            continue
+        sw = 0.0
+        sp = 0.0
+        v0 = v1 = v2 = 0.0
+        for c in range(count[i]):
+            j = nbr[i, c]
+            if wall[j]:
+                continue
+            x0 = min_image(x[i, 0] - x[j, 0], period[0])
+            x1 = min_image(x[i, 1] - x[j, 1], period[1])
+            x2 = min_image(x[i, 2] - x[j, 2], period[2]) if dim == 3 else 0.0
+            w = kernel_w(kid, dim, math.sqrt(x0 * x0 + x1 * x1 + x2 * x2), h)
+            gx = gravity[0] * x0 + gravity[1] * x1 + (gravity[2] * x2 if dim == 3 else 0.0)
+            sw += w
+            sp += (p[j] + gfac * rho[j] * gx) * w
+            v0 += v[j, 0] * w
+            v1 += v[j, 1] * w
+            if dim == 3:
+                v2 += v[j, 2] * w
+        pw = sp / sw if sw > 0.0 else 0.0
+        if ip[CLAMP] and pw < 0.0:
+            pw = 0.0
+        p[i] = pw
+        if ip[EOS_KIND] == EOS_TAIT:  # inverse of seed eq. 11
+            rho[i] = rho0 * (pw * gamma / (rho0 * c0 * c0) + 1.0) ** (1.0 / gamma)
+        else:  # inverse of seed eq. 12
+            rho[i] = rho0 + pw / (c0 * c0)
+        inv = 1.0 / sw if sw > 0.0 else 0.0
+        vb[i, 0] = -v0 * inv
+        vb[i, 1] = -v1 * inv
+        if dim == 3:
+            vb[i, 2] = -v2 * inv
+
+
+@njit(cache=True)
+def gravity_factor(t, ramp):
+    """Gravity ramp g(t) = g (sin((t/ramp - 1/2) pi) + 1) / 2 for t < ramp (Adami et al. 2012)."""
+    if ramp <= 0.0 or t >= ramp:
+        return 1.0
+    return 0.5 * (math.sin((t / ramp - 0.5) * math.pi) + 1.0)
+
+
+@njit(cache=True, parallel=True)
+def force_pass(t, x, v, vb, wall, rho, p, nbr, count, period, fp, ip, gravity, lo, hi, walled, a):
+    """Acceleration of every particle: gravity (seed eq. 10), pressure (eqs. 13-14, or the
+    symmetric form of Monaghan 1992), viscosity (seed eqs. 15-16 with the viscosity
+    kernel Laplacian eq. 9, or Monaghan 1992 artificial viscosity) and the wall penalty (eq. 17)."""
+    n, dim = x.shape
+    h, m, c0, nu, alpha = fp[H], fp[MASS], fp[C0], fp[NU], fp[ALPHA]
+    kp, kv = ip[K_PRES], ip[K_VISC]
+    gfac = gravity_factor(t, fp[RAMP])
+    eps = 0.01 * h * h
+    for i in prange(n):
+        a0 = a1 = a2 = 0.0
+        if wall[i]:
+            for k in range(dim):
+                a[i, k] = 0.0
+            continue
+        if ip[HAS_GRAVITY]:
+            a0 = gfac * gravity[0]
+            a1 = gfac * gravity[1]
+            if dim == 3:
+                a2 = gfac * gravity[2]
+        pi_r2 = p[i] / (rho[i] * rho[i])
+        for c in range(count[i]):
+            j = nbr[i, c]
+            x0 = min_image(x[i, 0] - x[j, 0], period[0])
+            x1 = min_image(x[i, 1] - x[j, 1], period[1])
+            x2 = min_image(x[i, 2] - x[j, 2], period[2]) if dim == 3 else 0.0
+            v0 = v[i, 0] - vb[j, 0]
+            v1 = v[i, 1] - vb[j, 1]
+            v2 = v[i, 2] - vb[j, 2] if dim == 3 else 0.0
+            r2 = x0 * x0 + x1 * x1 + x2 * x2
+            r = math.sqrt(r2)
+            if r == 0.0:
+                continue  # coincident particles exert no directed force
+            dw_r = kernel_dw(kp, dim, r, h) / r  # grad W_ij = dw_r * x_ij
+            if ip[PGRAD] == PGRAD_SYMMETRIC:  # Monaghan 1992 eq. 3.4, momentum-conserving
+                coef = -m * (pi_r2 + p[j] / (rho[j] * rho[j]))
+            else:  # seed eqs. 13-14: a_i = -(1/rho_i) sum_j (m_j/rho_j) p_j grad W_ij
+                coef = -m * p[j] / (rho[j] * rho[i])
+            visc = ip[VISC_KIND]
+            vdotx = v0 * x0 + v1 * x1 + v2 * x2
+            if visc == VISC_ARTIFICIAL and vdotx < 0.0:  # Monaghan 1992 eq. 4.1 (beta = 0)
+                mu = h * vdotx / (r2 + eps)
+                coef += m * alpha * c0 * mu / (0.5 * (rho[i] + rho[j]))
+            coef *= dw_r
+            a0 += coef * x0
+            a1 += coef * x1
+            a2 += coef * x2
+            if visc == VISC_SEED:  # seed eqs. 15-16: nu sum_j (m_j/rho_j)(v_j - v_i) lap W_ij
+                lap = nu * m / rho[j] * kernel_lap(kv, dim, r, h)
+                a0 -= lap * v0
+                a1 -= lap * v1
+                a2 -= lap * v2
+        phi, axis, sign = box_container_sdf(x[i], lo, hi, walled)
+        if ip[PENALTY] and phi < fp[RP]:  # seed eq. 17 per unit mass: k_s (r_i - phi) grad(phi)
+            pen = fp[KS] * (fp[RP] - phi) * sign
+            if axis == 0:
+                a0 += pen
+            elif axis == 1:
+                a1 += pen
+            else:
+                a2 += pen
+        a[i, 0] = a0
+        a[i, 1] = a1
+        if dim == 3:
+            a[i, 2] = a2
+
+
+@njit(cache=True, parallel=True)
+def integrate_pass(x, v, a, wall, dt, period, origin):
+    """Symplectic Euler: v += a dt, then x += v dt; wrap periodic axes. Walls stay put."""
+    n, dim = x.shape
+    for i in prange(n):
+        if wall[i]:
+            continue
+        for k in range(dim):
+            v[i, k] += a[i, k] * dt
+            x[i, k] += v[i, k] * dt
+            if period[k] > 0.0:
+                x[i, k] = origin[k] + (x[i, k] - origin[k]) % period[k]
+
+
+@njit(cache=True)
+def _max_norm(u):
+    best = 0.0
+    for i in range(u.shape[0]):
+        s = 0.0
+        for k in range(u.shape[1]):
+            s += u[i, k] * u[i, k]
+        best = max(best, s)
+    return math.sqrt(best)
+
+
+@njit(cache=True)
+def time_step(vmax, amax, fp, ip):
+    """dt = min of the acoustic CFL dx/(c0 + |v|max), force sqrt(dx/|a|max) and viscous
+    dx^2/(2 nu) limits, all times cfl (Monaghan 1992; Morris et al. 1997; dossier section 2)."""
+    dx, cfl = fp[DX], fp[CFL]
+    dt = cfl * dx / (fp[C0] + vmax)
+    lim = LIM_ACOUSTIC
+    if amax > 0.0:
+        dtf = cfl * math.sqrt(dx / amax)
+        if dtf < dt:
+            dt, lim = dtf, LIM_FORCE
+    if ip[VISC_KIND] == VISC_SEED and fp[NU] > 0.0:
+        dtv = 0.5 * cfl * dx * dx / fp[NU]
+        if dtv < dt:
+            dt, lim = dtv, LIM_VISCOUS
+    return dt, lim
+
+
+@njit(cache=True)
+def update_fields(t, x, v, vb, wall, ids, rho, p, fp, ip, gravity, period, origin, edge, ncell,
+                  mask, maxnb):
+    """Re-sort all particles into bucket order, find neighbours, then density (fluid), EOS
+    and the wall particles' pressure, density and velocity, in place.
+
+    Returns (nbr, count, maxnb); ``maxnb`` grows when a particle has more neighbours.
+    """
+    n = x.shape[0]
+    cells, buckets = hash_particles(x, origin, edge, ncell, mask)
+    order, start = counting_sort(buckets, mask + 1)
+    x[:] = x[order]
+    v[:] = v[order]
+    ids[:] = ids[order]
+    wall[:] = wall[order]
+    cells = cells[order]
+    nbr = np.empty((n, maxnb), dtype=np.int64)
+    count = np.empty(n, dtype=np.int64)
+    worst = find_neighbors(x, cells, start, mask, ncell, period, fp[H], maxnb, nbr, count)
+    if worst > maxnb:
+        maxnb = int(worst * 1.25) + 1
+        nbr = np.empty((n, maxnb), dtype=np.int64)
+        find_neighbors(x, cells, start, mask, ncell, period, fp[H], maxnb, nbr, count)
+    density_pass(x, wall, nbr, count, period, fp, ip, rho)
+    eos_pass(rho, fp, ip, p)
+    wall_pass(t, x, v, wall, rho, p, nbr, count, period, fp, ip, gravity, vb)
+    return nbr, count, maxnb
+
+
+@njit(cache=True)
+def advance_to(t, t_end, max_steps, x, v, vb, a, wall, rho, p, ids, fp, ip, gravity, lo, hi,
+               walled, period, origin, edge, ncell, mask, maxnb, dt_log, limiter_counts):
+    """Symplectic Euler steps (v += a dt; x += v dt) until t_end or max_steps.
+
+    Each step rebuilds the cell list and re-sorts the particles into bucket order (which
+    keeps neighbours close in memory). ``rho`` and ``p`` are left consistent with the final
+    positions. Returns (t, steps taken, status, maxnb).
+    """
+    steps = 0
+    status = OK
+    while steps < max_steps and t < t_end:
+        nbr, count, maxnb = update_fields(t, x, v, vb, wall, ids, rho, p, fp, ip, gravity, period,
+                                          origin, edge, ncell, mask, maxnb)
+        force_pass(t, x, v, vb, wall, rho, p, nbr, count, period, fp, ip, gravity, lo, hi, walled, a)
+        vmax = _max_norm(v)
+        amax = _max_norm(a)
+        if not (math.isfinite(vmax) and math.isfinite(amax)):
+            status = NONFINITE
+            break
+        dt, lim = time_step(vmax, amax, fp, ip)
+        if t + dt >= t_end:
+            dt, lim = t_end - t, LIM_OUTPUT
+        integrate_pass(x, v, a, wall, dt, period, origin)
+        t = t_end if lim == LIM_OUTPUT else t + dt
+        dt_log[steps] = dt
+        limiter_counts[lim] += 1
+        steps += 1
+    if status == OK:
+        nbr, count, maxnb = update_fields(t, x, v, vb, wall, ids, rho, p, fp, ip, gravity, period,
+                                          origin, edge, ncell, mask, maxnb)
+    return t, steps, status, maxnb

@@ -1,0 +1,161 @@
+"""ReferenceSolver: drives the compiled loops of ``physics`` through the solver contract."""
+
+from __future__ import annotations
+
+import time
+
+import numba
+import numpy as np
+
+from ... import __version__, kernels
+from ...neighbors import cell_geometry, table_size
+from ...scene import Scene, wall_lattice
+from ..base import Capabilities, Frame, SolverError, Stats
+from . import physics as ph
+
+_LIMITERS = ("acoustic", "force", "viscous", "output")
+_CHUNK = 2000  # steps per compiled call: bounds the dt log, keeps Ctrl-C responsive
+
+
+class SolverBlewUp(SolverError):
+    """Non-finite state; ``time`` is the simulated time reached."""
+
+    def __init__(self, reason: str, time: float):
+        super().__init__(reason)
+        self.reason, self.time = reason, time
+
+
+class ReferenceSolver:
+    """Weakly compressible SPH of the seed note (see ``physics`` for equations and choices).
+
+    Options (``[solver]`` table): none yet; unknown options are refused.
+    """
+
+    name = "reference"
+    capabilities = Capabilities(
+        dimension=frozenset({2, 3}),
+        eos=frozenset({"tait", "linear"}),
+        boundary=frozenset({"penalty", "wall_particles"}),
+        viscosity=frozenset({"seed", "artificial", "none"}),
+        pressure_gradient=frozenset({"symmetric", "seed"}),
+        periodic=True,
+        gravity_ramp=True,
+    )
+
+    def __init__(self, options: dict | None = None):
+        if options:
+            raise SolverError(f"reference solver takes no options, got: {', '.join(options)}")
+        self._stats = Stats(threads=numba.get_num_threads(),
+                            dt_limiter_counts={k: 0 for k in _LIMITERS})
+        self.dt_log: list[np.ndarray] = []
+
+    def version(self) -> str:
+        return __version__
+
+    def start(self, scene: Scene) -> None:
+        self.scene = scene
+        d = scene.dimension
+        p = scene.physics
+        eos, visc = p.eos, p.viscosity
+        self.fp = np.zeros(ph.N_FLOAT)
+        self.ip = np.zeros(ph.N_INT, dtype=np.int64)
+        fp, ip = self.fp, self.ip
+        fp[ph.H], fp[ph.DX], fp[ph.MASS] = scene.support_radius, scene.spacing, scene.mass
+        fp[ph.RHO0], fp[ph.C0], fp[ph.GAMMA] = eos.rho0, eos.sound_speed, eos.exponent
+        fp[ph.RP] = 0.5 * scene.spacing  # particle radius r_i of seed eq. 17
+        # default k_s: a wall as stiff as the fluid, a ~ c0^2 * depth / dx^2 (module doc of physics)
+        fp[ph.KS] = p.boundary.stiffness or (eos.sound_speed / scene.spacing) ** 2
+        fp[ph.RAMP], fp[ph.CFL] = p.gravity_ramp, scene.cfl
+        ip[ph.K_DENS] = kernels.kernel_id(p.kernels["density"])
+        ip[ph.K_PRES] = kernels.kernel_id(p.kernels["pressure"])
+        ip[ph.K_VISC] = kernels.kernel_id(p.kernels["viscosity"])
+        ip[ph.EOS_KIND] = ph.EOS_TAIT if eos.kind == "tait" else ph.EOS_LINEAR
+        ip[ph.CLAMP] = int(eos.clamp_negative)
+        ip[ph.PGRAD] = ph.PGRAD_SYMMETRIC if p.pressure_gradient == "symmetric" else ph.PGRAD_SEED
+        ip[ph.VISC_KIND] = ph.VISC_NONE
+        if visc is not None and visc.kind == "seed":
+            ip[ph.VISC_KIND], fp[ph.NU] = ph.VISC_SEED, visc.nu
+        elif visc is not None and visc.kind == "artificial":
+            ip[ph.VISC_KIND], fp[ph.ALPHA] = ph.VISC_ARTIFICIAL, visc.alpha
+        ip[ph.HAS_GRAVITY] = int(p.gravity is not None)
+        ip[ph.PENALTY] = int(p.boundary.kind == "penalty")
+        self.gravity = np.zeros(d) if p.gravity is None else np.asarray(p.gravity, float)
+        box = scene.container
+        self.lo, self.hi, self.walled = box.lo.astype(float), box.hi.astype(float), box.walled.astype(np.bool_)
+        self.period = np.asarray(scene.period, float)
+        self.origin = self.lo.copy()
+        self.edge, self.ncell = cell_geometry(scene.support_radius, self.period)
+        nf = scene.n_particles
+        walls = np.empty((0, d))
+        if p.boundary.kind == "wall_particles":  # enough layers to fill a kernel support
+            layers = int(np.ceil(scene.support_radius / scene.spacing))
+            walls = wall_lattice(self.lo, self.hi, self.walled, scene.spacing, layers)
+        self.n_fluid, n = nf, nf + len(walls)
+        self.mask = table_size(n) - 1
+        self.maxnb = 64
+        self.x = np.ascontiguousarray(np.vstack([scene.positions, walls]), dtype=np.float64)
+        self.v = np.vstack([scene.velocities, np.zeros_like(walls)]).astype(np.float64)
+        self.vb = self.v.copy()
+        self.a = np.zeros_like(self.x)
+        self.wall = np.zeros(n, dtype=np.bool_)
+        self.wall[nf:] = True
+        self.rho = np.full(n, eos.rho0)
+        self.p = np.zeros(n)
+        self.ids = np.arange(n, dtype=np.int64)
+        self.t = 0.0
+        self._dt_buf = np.empty(_CHUNK)
+        self._lim = np.zeros(len(_LIMITERS), dtype=np.int64)
+        tic = time.perf_counter()
+        self._compile()
+        self._stats.compile_s = time.perf_counter() - tic
+
+    def _args(self, x, v, vb, a, wall, rho, p, ids, lim):
+        return (x, v, vb, a, wall, rho, p, ids, self.fp, self.ip, self.gravity, self.lo, self.hi,
+                self.walled, self.period, self.origin, self.edge, self.ncell, self.mask,
+                self.maxnb, self._dt_buf, lim)
+
+    def _state(self):
+        return (self.x, self.v, self.vb, self.a, self.wall, self.rho, self.p, self.ids)
+
+    def _compile(self) -> None:
+        """JIT-compile (or load from cache) on a copy of the state, so stepping excludes it;
+        then evaluate density and pressure of the initial state."""
+        copies = [arr.copy() for arr in self._state()]
+        ph.advance_to(0.0, 1e-12, 1, *self._args(*copies, self._lim.copy()))
+        ph.advance_to(0.0, 0.0, 0, *self._args(*self._state(), self._lim))
+
+    def advance(self, t: float) -> Frame:
+        tic = time.perf_counter()
+        while self.t < t:
+            self.t, steps, status, self.maxnb = ph.advance_to(
+                self.t, t, _CHUNK, *self._args(*self._state(), self._lim))
+            if steps:
+                self._record(self._dt_buf[:steps])
+            if status == ph.NONFINITE:
+                self._stats.stepping_s += time.perf_counter() - tic
+                raise SolverBlewUp("non-finite velocity or acceleration", self.t)
+        self._stats.stepping_s += time.perf_counter() - tic
+        return self.frame()
+
+    def _record(self, dts: np.ndarray) -> None:
+        s = self._stats
+        s.steps += dts.size
+        self.dt_log.append(dts.copy())
+        s.dt_min = float(np.nanmin([s.dt_min, dts.min()]))
+        s.dt_max = float(np.nanmax([s.dt_max, dts.max()]))
+        s.dt_limiter_counts = dict(zip(_LIMITERS, map(int, self._lim)))
+
+    def frame(self) -> Frame:
+        """The current state, in the scene's particle order."""
+        inv = np.empty_like(self.ids)
+        inv[self.ids] = np.arange(self.ids.size)
+        inv = inv[: self.n_fluid]
+        return Frame(time=self.t, positions=self.x[inv], velocities=self.v[inv],
+                     density=self.rho[inv], pressure=self.p[inv])
+
+    def stats(self) -> Stats:
+        return self._stats
+
+    def time_steps(self) -> np.ndarray:
+        """Every step's dt so far (s)."""
+        return np.concatenate(self.dt_log) if self.dt_log else np.empty(0)

@@ -1,0 +1,139 @@
+"""Hydrostatic column: water at rest in a closed tank (Adami, Hu & Adams 2012, section 6).
+
+The column fills the tank's width from the floor to ``geometry.fluid_height`` (H); the
+characteristic length of ``resolution.particles_across`` is H. y is vertical. In 3D a
+2-component ``tank`` gets the z extent ``geometry.depth``.
+
+Metrics (against p = rho0 g (H - y), ``analytic.hydrostatic_pressure``):
+
+- ``pressure_rel_l2``: relative L2 error of particle pressure over the fluid particles farther
+  than one support radius h from every wall and from the free surface (the highest particle),
+  averaged over the output frames in the last 10 % of the run;
+- ``max_speed``: the largest particle speed over those same frames (spurious currents), m/s;
+- ``column_height_error``: (y_s(end) - H) / H, with y_s the highest particle plus dx/2.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from .. import analytic, case as case_mod, metrics
+from ..case import Case, Field
+from ..scene import Scene, lattice
+from ..sdf import BoxContainer
+from . import common
+
+GEOMETRY_SCHEMA = {
+    "tank": Field(case_mod.vector(positive_entries=True), doc="tank extent [x, y] or [x, y, z], m"),
+    "fluid_height": Field(case_mod.positive(), doc="column height H, m"),
+    "depth": Field(case_mod.positive(), 0.25, "z extent of the tank in 3D when tank has 2 entries, m"),
+}
+
+METRICS = {
+    "pressure_rel_l2": ("1", "relative L2 pressure error in the interior, last 10% of the run"),
+    "max_speed": ("m/s", "largest particle speed, last 10% of the run"),
+    "column_height_error": ("1", "relative change of the free-surface height at the end"),
+}
+
+
+def check_case(case: Case) -> None:
+    common.check_physics(case)
+    g = case["physics.gravity"]
+    if g is None or g[1] >= 0 or any(c != 0 for i, c in enumerate(g) if i != 1):
+        raise case.error("physics.gravity", "a hydrostatic column needs gravity along -y only")
+    tank, H = case["geometry.tank"], case["geometry.fluid_height"]
+    if H > tank[1]:
+        raise case.error("geometry.fluid_height", f"the fluid ({H:g} m) is higher than the tank ({tank[1]:g} m)")
+    dx = H / case["resolution.particles_across"]
+    if tank[0] < dx:
+        raise case.error("geometry.tank", f"the tank is narrower than one particle spacing ({dx:g} m)")
+
+
+def _tank(case: Case) -> np.ndarray:
+    tank = list(case["geometry.tank"])
+    if case["dimension"] == 3 and len(tank) == 2:
+        tank.append(case["geometry.depth"])
+    if case["dimension"] == 2:
+        tank = tank[:2]
+    return np.array(tank)
+
+
+def build_scene(case: Case) -> Scene:
+    d = case["dimension"]
+    H = case["geometry.fluid_height"]
+    dx = H / case["resolution.particles_across"]
+    tank = _tank(case)
+    # whole particles only, so the lattice never overlaps a wall
+    fluid_hi = np.floor(tank / dx + 1e-9) * dx
+    fluid_hi[1] = H
+    pos = lattice(np.zeros(d), fluid_hi, dx)
+    phys = common.physics(case)
+    return Scene(
+        dimension=d, spacing=dx, support_radius=case["resolution.support_ratio"] * dx,
+        positions=pos, velocities=np.zeros_like(pos), mass=phys.eos.rho0 * dx**d,
+        container=BoxContainer(np.zeros(d), tank, np.ones(d, dtype=bool)),
+        period=np.zeros(d), physics=phys, end_time=case["time.end"], cfl=case["time.cfl"],
+        output_times=common.output_times(case),
+    )
+
+
+class Observer:
+    def __init__(self, case: Case, scene: Scene):
+        self.scene = scene
+        self.H = case["geometry.fluid_height"]
+        self.rho0 = scene.physics.eos.rho0
+        self.g = -float(scene.physics.gravity[1])
+        self.t_late = 0.9 * scene.end_time
+        self.times, self.err, self.vmax, self.ke, self.height = [], [], [], [], []
+        self.last = None
+
+    def _interior(self, frame) -> np.ndarray:
+        h = self.scene.support_radius
+        y = frame.positions[:, 1]
+        away_from_walls = self.scene.container.phi(frame.positions) > h
+        return away_from_walls & (y < y.max() - h)
+
+    def observe(self, frame) -> None:
+        sel = self._interior(frame)
+        y = frame.positions[sel, 1]
+        ref = analytic.hydrostatic_pressure(y, self.rho0, self.g, self.H)
+        self.times.append(frame.time)
+        self.err.append(metrics.rel_l2(frame.pressure[sel], ref))
+        sp = metrics.speeds(frame.velocities)
+        self.vmax.append(float(sp.max()))
+        self.ke.append(float(0.5 * self.scene.mass * np.sum(sp**2)))
+        self.height.append(float(frame.positions[:, 1].max() + 0.5 * self.scene.spacing))
+        self.last = frame
+
+    def result(self) -> common.Evaluation:
+        t = np.array(self.times)
+        late = t >= self.t_late - 1e-12
+        err = np.array(self.err)
+        frame = self.last
+        dx = self.scene.spacing
+        edges = np.arange(0.0, self.H + 0.5 * dx, dx)
+        sel = self.scene.container.phi(frame.positions) > self.scene.support_radius
+        centres = 0.5 * (edges[1:] + edges[:-1])
+        profiles = xr.Dataset(
+            {
+                "pressure_sim": ("y", metrics.binned_mean(frame.positions[sel, 1], frame.pressure[sel], edges),
+                                 {"units": "Pa", "long_name": "particle pressure, binned by height (final frame)"}),
+                "pressure_ref": ("y", analytic.hydrostatic_pressure(centres, self.rho0, self.g, self.H),
+                                 {"units": "Pa", "long_name": "rho0 g (H - y)"}),
+            },
+            coords={"y": ("y", centres, {"units": "m", "long_name": "height above the floor"})},
+        )
+        return common.Evaluation(
+            metrics={
+                "pressure_rel_l2": float(np.nanmean(err[late])) if late.any() else float("nan"),
+                "max_speed": float(np.max(np.array(self.vmax)[late])) if late.any() else float("nan"),
+                "column_height_error": (self.height[-1] - self.H) / self.H,
+            },
+            times=t,
+            series={"pressure_rel_l2": err, "max_speed": np.array(self.vmax),
+                    "kinetic_energy": np.array(self.ke), "column_height": np.array(self.height)},
+            profiles=profiles,
+            units={"pressure_rel_l2": "1", "max_speed": "m/s", "column_height_error": "1",
+                   "kinetic_energy": "J (J/m in 2D)", "column_height": "m"},
+        )
