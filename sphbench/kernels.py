@@ -34,32 +34,41 @@ _VISC_LAP2 = 40.0 / PI
 
 
 @njit(cache=True, inline="always")
+def _p(x, n):
+    """x**n for small integer n as products (the compiled loops call this per pair)."""
+    y = x
+    for _ in range(n - 1):
+        y *= x
+    return y
+
+
+@njit(cache=True, inline="always")
 def kernel_w(kid, dim, r, h):
     """Kernel value W(r, h)."""
     if r >= h:
         return 0.0
     q = r / h
     if kid == POLY6:  # seed/Mueller 2003: (h^2 - r^2)^3
-        k = 4.0 / (PI * h**8) if dim == 2 else 315.0 / (64.0 * PI * h**9)
+        k = 4.0 / (PI * _p(h, 8)) if dim == 2 else 315.0 / (64.0 * PI * _p(h, 9))
         d = h * h - r * r
         return k * d * d * d
     if kid == SPIKY:  # seed eq. 6; 3D constant seed, 2D derived (dossier 4)
-        k = 10.0 / (PI * h**5) if dim == 2 else 15.0 / (PI * h**6)
+        k = 10.0 / (PI * _p(h, 5)) if dim == 2 else 15.0 / (PI * _p(h, 6))
         d = h - r
         return k * d * d * d
     if kid == VISCOSITY:  # seed eq. 8; 3D constant seed, 2D derived (dossier 4)
         if r == 0.0:
             return math.inf
-        k = 10.0 / (3.0 * PI * h * h) if dim == 2 else 15.0 / (2.0 * PI * h**3)
-        return k * (-r**3 / (2.0 * h**3) + r * r / (h * h) + h / (2.0 * r) - 1.0)
+        k = 10.0 / (3.0 * PI * h * h) if dim == 2 else 15.0 / (2.0 * PI * _p(h, 3))
+        return k * (-(r * r * r) / (2.0 * _p(h, 3)) + r * r / (h * h) + h / (2.0 * r) - 1.0)
     if kid == CUBIC:  # M4 spline in support-radius form (SPlisHSPlasH SPHKernels.h)
-        k = 40.0 / (7.0 * PI * h * h) if dim == 2 else 8.0 / (PI * h**3)
+        k = 40.0 / (7.0 * PI * h * h) if dim == 2 else 8.0 / (PI * _p(h, 3))
         if q <= 0.5:
-            return k * (6.0 * (q**3 - q * q) + 1.0)
-        return k * 2.0 * (1.0 - q) ** 3
+            return k * (6.0 * ((q * q * q) - q * q) + 1.0)
+        return k * 2.0 * _p(1.0 - q, 3)
     # Wendland C2 (Wendland 1995; Dehnen & Aly 2012), support-radius form
-    k = 7.0 / (PI * h * h) if dim == 2 else 21.0 / (2.0 * PI * h**3)
-    return k * (1.0 - q) ** 4 * (1.0 + 4.0 * q)
+    k = 7.0 / (PI * h * h) if dim == 2 else 21.0 / (2.0 * PI * _p(h, 3))
+    return k * _p(1.0 - q, 4) * (1.0 + 4.0 * q)
 
 
 @njit(cache=True, inline="always")
@@ -69,25 +78,25 @@ def kernel_dw(kid, dim, r, h):
         return 0.0
     q = r / h
     if kid == POLY6:
-        k = 4.0 / (PI * h**8) if dim == 2 else 315.0 / (64.0 * PI * h**9)
+        k = 4.0 / (PI * _p(h, 8)) if dim == 2 else 315.0 / (64.0 * PI * _p(h, 9))
         d = h * h - r * r
         return -6.0 * k * r * d * d
     if kid == SPIKY:  # seed eq. 7
-        k = 10.0 / (PI * h**5) if dim == 2 else 15.0 / (PI * h**6)
+        k = 10.0 / (PI * _p(h, 5)) if dim == 2 else 15.0 / (PI * _p(h, 6))
         d = h - r
         return -3.0 * k * d * d
     if kid == VISCOSITY:
         if r == 0.0:
             return -math.inf
-        k = 10.0 / (3.0 * PI * h * h) if dim == 2 else 15.0 / (2.0 * PI * h**3)
-        return k * (-1.5 * r * r / h**3 + 2.0 * r / (h * h) - h / (2.0 * r * r))
+        k = 10.0 / (3.0 * PI * h * h) if dim == 2 else 15.0 / (2.0 * PI * _p(h, 3))
+        return k * (-1.5 * r * r / _p(h, 3) + 2.0 * r / (h * h) - h / (2.0 * r * r))
     if kid == CUBIC:
-        k = 40.0 / (7.0 * PI * h * h) if dim == 2 else 8.0 / (PI * h**3)
+        k = 40.0 / (7.0 * PI * h * h) if dim == 2 else 8.0 / (PI * _p(h, 3))
         if q <= 0.5:
             return k / h * (18.0 * q * q - 12.0 * q)
-        return -k / h * 6.0 * (1.0 - q) ** 2
-    k = 7.0 / (PI * h * h) if dim == 2 else 21.0 / (2.0 * PI * h**3)
-    return -k / h * 20.0 * q * (1.0 - q) ** 3
+        return -k / h * 6.0 * _p(1.0 - q, 2)
+    k = 7.0 / (PI * h * h) if dim == 2 else 21.0 / (2.0 * PI * _p(h, 3))
+    return -k / h * 20.0 * q * _p(1.0 - q, 3)
 
 
 @njit(cache=True, inline="always")
@@ -97,33 +106,33 @@ def kernel_lap(kid, dim, r, h):
         return 0.0
     q = r / h
     if kid == POLY6:  # -6K (h^2-r^2)(d h^2 - (d+4) r^2)
-        k = 4.0 / (PI * h**8) if dim == 2 else 315.0 / (64.0 * PI * h**9)
+        k = 4.0 / (PI * _p(h, 8)) if dim == 2 else 315.0 / (64.0 * PI * _p(h, 9))
         d = h * h - r * r
         return -6.0 * k * d * (dim * h * h - (dim + 4) * r * r)
     if kid == SPIKY:  # 6K(h-r) - 3K(d-1)(h-r)^2/r, singular at r = 0
-        k = 10.0 / (PI * h**5) if dim == 2 else 15.0 / (PI * h**6)
+        k = 10.0 / (PI * _p(h, 5)) if dim == 2 else 15.0 / (PI * _p(h, 6))
         d = h - r
         if r == 0.0:
             return -math.inf
         return 6.0 * k * d - 3.0 * k * (dim - 1) * d * d / r
     if kid == VISCOSITY:  # seed eq. 9 in 3D (exact); 2D: see _VISC_LAP2
         if dim == 2:
-            return _VISC_LAP2 / h**5 * (h - r)
-        return 45.0 / (PI * h**6) * (h - r)
+            return _VISC_LAP2 / _p(h, 5) * (h - r)
+        return 45.0 / (PI * _p(h, 6)) * (h - r)
     if kid == CUBIC:
-        k = 40.0 / (7.0 * PI * h * h) if dim == 2 else 8.0 / (PI * h**3)
+        k = 40.0 / (7.0 * PI * h * h) if dim == 2 else 8.0 / (PI * _p(h, 3))
         if q <= 0.5:
             return k / (h * h) * (36.0 * q - 12.0 + (dim - 1) * (18.0 * q - 12.0))
-        return k / (h * h) * (12.0 * (1.0 - q) - (dim - 1) * 6.0 * (1.0 - q) ** 2 / q)
-    k = 7.0 / (PI * h * h) if dim == 2 else 21.0 / (2.0 * PI * h**3)
-    return k / (h * h) * (20.0 * (1.0 - q) ** 2 * (4.0 * q - 1.0) - 20.0 * (dim - 1) * (1.0 - q) ** 3)
+        return k / (h * h) * (12.0 * (1.0 - q) - (dim - 1) * 6.0 * _p(1.0 - q, 2) / q)
+    k = 7.0 / (PI * h * h) if dim == 2 else 21.0 / (2.0 * PI * _p(h, 3))
+    return k / (h * h) * (20.0 * _p(1.0 - q, 2) * (4.0 * q - 1.0) - 20.0 * (dim - 1) * _p(1.0 - q, 3))
 
 
 def viscosity_laplacian_exact_2d(r, h):
     """Exact Laplacian of the 2D viscosity kernel (dossier 4, item 1): (5/(3 pi h^5))(h^4/r^3 + 8h - 9r)."""
     r = np.asarray(r, dtype=float)
     with np.errstate(divide="ignore"):
-        out = 5.0 / (3.0 * PI * h**5) * (h**4 / r**3 + 8.0 * h - 9.0 * r)
+        out = 5.0 / (3.0 * PI * _p(h, 5)) * (h**4 / (r * r * r) + 8.0 * h - 9.0 * r)
     return np.where(r < h, out, 0.0)
 
 

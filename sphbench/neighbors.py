@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-_P = (73856093, 19349663, 83492791)
+_CHUNK = 256  # particles per parallel work item in find_neighbors
 
 
 def table_size(n: int) -> int:
@@ -110,32 +110,47 @@ def find_neighbors(pos, cells, start, mask, ncell, period, h, maxnb, nbr, count)
     n, dim = pos.shape
     h2 = h * h
     noff = 3**dim
+    nchunk = (n + _CHUNK - 1) // _CHUNK
     worst = 0
-    for i in prange(n):
-        c = 0
-        for o in range(noff):
-            b = _offset_bucket(cells, i, o, dim, ncell, mask)
-            dup = False
-            for o2 in range(o):  # collisions are rare: recomputing beats a per-particle buffer
-                if _offset_bucket(cells, i, o2, dim, ncell, mask) == b:
-                    dup = True
-                    break
-            if dup:
-                continue
-            for j in range(start[b], start[b + 1]):
-                if j == i:
-                    continue
-                r2 = 0.0
-                for k in range(dim):
-                    d = min_image(pos[i, k] - pos[j, k], period[k])
-                    r2 += d * d
-                if r2 < h2:
-                    if c < maxnb:
-                        nbr[i, c] = j
-                    c += 1
-        count[i] = c
-        worst = max(worst, c)
+    for chunk in prange(nchunk):  # chunks, so each owns one scratch list of visited buckets
+        seen = np.empty(27, dtype=np.int64)
+        for i in range(chunk * _CHUNK, min(n, (chunk + 1) * _CHUNK)):
+            c = _neighbors_of(i, pos, cells, start, mask, ncell, period, h2, noff, dim, maxnb, nbr, seen)
+            count[i] = c
+            worst = max(worst, c)
     return worst
+
+
+@njit(cache=True, inline="always")
+def _neighbors_of(i, pos, cells, start, mask, ncell, period, h2, noff, dim, maxnb, nbr, seen):
+    nseen = 0
+    c = 0
+    for o in range(noff):
+        b = _offset_bucket(cells, i, o, dim, ncell, mask)
+        dup = False
+        for s in range(nseen):
+            if seen[s] == b:
+                dup = True
+                break
+        if dup:
+            continue
+        seen[nseen] = b
+        nseen += 1
+        for j in range(start[b], start[b + 1]):
+            if j == i:
+                continue
+            d = min_image(pos[i, 0] - pos[j, 0], period[0])
+            r2 = d * d
+            d = min_image(pos[i, 1] - pos[j, 1], period[1])
+            r2 += d * d
+            if dim == 3:
+                d = min_image(pos[i, 2] - pos[j, 2], period[2])
+                r2 += d * d
+            if r2 < h2:
+                if c < maxnb:
+                    nbr[i, c] = j
+                c += 1
+    return c
 
 
 class CellList:

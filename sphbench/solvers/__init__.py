@@ -9,12 +9,12 @@ import importlib
 from dataclasses import dataclass
 from importlib.metadata import entry_points
 
-from .base import Capabilities, Frame, Solver, SolverError, Stats
+from .base import Capabilities, Frame, Solver, SolverBlewUp, SolverError, Stats
 
 BUILTINS = {"reference": "sphbench.solvers.reference:ReferenceSolver"}
 GROUP = "sphbench.solvers"
 
-__all__ = ["Capabilities", "Frame", "Solver", "SolverError", "Stats", "SolverEntry", "available", "get"]
+__all__ = ["Capabilities", "Frame", "Solver", "SolverBlewUp", "SolverError", "Stats", "SolverEntry", "available", "get"]
 
 
 @dataclass

@@ -18,6 +18,14 @@ class SolverError(RuntimeError):
     """A solver cannot run a scene (refused, bad option, or failed); message is one line."""
 
 
+class SolverBlewUp(SolverError):
+    """The state became unusable (non-finite, ...) at simulated ``time``: an unstable verdict."""
+
+    def __init__(self, reason: str, time: float):
+        super().__init__(f"{reason} at t = {time:.6g} s")
+        self.reason, self.time = reason, time
+
+
 @dataclass(frozen=True)
 class Capabilities:
     """What a solver can model; each field lists the accepted values of a scene requirement."""
@@ -90,3 +98,4 @@ class Solver(Protocol):
     def start(self, scene: Scene) -> None: ...
     def advance(self, t: float) -> Frame: ...
     def stats(self) -> Stats: ...
+    # optional: ``time_steps() -> np.ndarray``, every step's dt, stored in results.nc

@@ -249,12 +249,14 @@ def time_step(vmax, amax, fp, ip):
     return dt, lim
 
 
-@njit(cache=True)
-def update_fields(t, x, v, vb, wall, ids, rho, p, fp, ip, gravity, period, origin, edge, ncell,
-                  mask, maxnb):
-    """Re-sort all particles into bucket order, find neighbours, then density (fluid), EOS
-    and the wall particles' pressure, density and velocity, in place.
+SKIN = 0.1  # Verlet skin, fraction of h: lists hold pairs closer than (1 + SKIN) h
 
+
+@njit(cache=True)
+def rebuild(x, v, ids, wall, fp, period, origin, edge, ncell, mask, maxnb):
+    """Re-sort all particles into bucket order and list the pairs closer than (1 + SKIN) h.
+
+    The lists stay valid while no particle has moved more than SKIN h / 2 (Verlet 1967).
     Returns (nbr, count, maxnb); ``maxnb`` grows when a particle has more neighbours.
     """
     n = x.shape[0]
@@ -265,17 +267,36 @@ def update_fields(t, x, v, vb, wall, ids, rho, p, fp, ip, gravity, period, origi
     ids[:] = ids[order]
     wall[:] = wall[order]
     cells = cells[order]
+    reach = fp[H] * (1.0 + SKIN)
     nbr = np.empty((n, maxnb), dtype=np.int64)
     count = np.empty(n, dtype=np.int64)
-    worst = find_neighbors(x, cells, start, mask, ncell, period, fp[H], maxnb, nbr, count)
+    worst = find_neighbors(x, cells, start, mask, ncell, period, reach, maxnb, nbr, count)
     if worst > maxnb:
         maxnb = int(worst * 1.25) + 1
         nbr = np.empty((n, maxnb), dtype=np.int64)
-        find_neighbors(x, cells, start, mask, ncell, period, fp[H], maxnb, nbr, count)
+        find_neighbors(x, cells, start, mask, ncell, period, reach, maxnb, nbr, count)
+    return nbr, count, maxnb
+
+
+@njit(cache=True)
+def update_fields(t, x, v, vb, wall, rho, p, nbr, count, fp, ip, gravity, period):
+    """Density (fluid), EOS, then the wall particles' pressure, density and velocity."""
     density_pass(x, wall, nbr, count, period, fp, ip, rho)
     eos_pass(rho, fp, ip, p)
     wall_pass(t, x, v, wall, rho, p, nbr, count, period, fp, ip, gravity, vb)
-    return nbr, count, maxnb
+
+
+@njit(cache=True, parallel=True)
+def max_displacement(x, x_ref, period):
+    n, dim = x.shape
+    best = 0.0
+    for i in prange(n):
+        s = 0.0
+        for k in range(dim):
+            d = min_image(x[i, k] - x_ref[i, k], period[k])
+            s += d * d
+        best = max(best, s)
+    return math.sqrt(best)
 
 
 @njit(cache=True)
@@ -283,15 +304,16 @@ def advance_to(t, t_end, max_steps, x, v, vb, a, wall, rho, p, ids, fp, ip, grav
                walled, period, origin, edge, ncell, mask, maxnb, dt_log, limiter_counts):
     """Symplectic Euler steps (v += a dt; x += v dt) until t_end or max_steps.
 
-    Each step rebuilds the cell list and re-sorts the particles into bucket order (which
-    keeps neighbours close in memory). ``rho`` and ``p`` are left consistent with the final
-    positions. Returns (t, steps taken, status, maxnb).
+    Neighbour lists (and the bucket order of the arrays, which keeps neighbours close in
+    memory) are rebuilt when a particle has moved SKIN h / 2. ``rho`` and ``p`` are left
+    consistent with the final positions. Returns (t, steps taken, status, maxnb).
     """
     steps = 0
     status = OK
+    nbr, count, maxnb = rebuild(x, v, ids, wall, fp, period, origin, edge, ncell, mask, maxnb)
+    x_ref = x.copy()
     while steps < max_steps and t < t_end:
-        nbr, count, maxnb = update_fields(t, x, v, vb, wall, ids, rho, p, fp, ip, gravity, period,
-                                          origin, edge, ncell, mask, maxnb)
+        update_fields(t, x, v, vb, wall, rho, p, nbr, count, fp, ip, gravity, period)
         force_pass(t, x, v, vb, wall, rho, p, nbr, count, period, fp, ip, gravity, lo, hi, walled, a)
         vmax = _max_norm(v)
         amax = _max_norm(a)
@@ -306,7 +328,10 @@ def advance_to(t, t_end, max_steps, x, v, vb, a, wall, rho, p, ids, fp, ip, grav
         dt_log[steps] = dt
         limiter_counts[lim] += 1
         steps += 1
+        if max_displacement(x, x_ref, period) > 0.5 * SKIN * fp[H]:
+            nbr, count, maxnb = rebuild(x, v, ids, wall, fp, period, origin, edge, ncell, mask, maxnb)
+            x_ref[:] = x
     if status == OK:
-        nbr, count, maxnb = update_fields(t, x, v, vb, wall, ids, rho, p, fp, ip, gravity, period,
-                                          origin, edge, ncell, mask, maxnb)
+        nbr, count, maxnb = rebuild(x, v, ids, wall, fp, period, origin, edge, ncell, mask, maxnb)
+        update_fields(t, x, v, vb, wall, rho, p, nbr, count, fp, ip, gravity, period)
     return t, steps, status, maxnb

@@ -10,19 +10,11 @@ import numpy as np
 from ... import __version__, kernels
 from ...neighbors import cell_geometry, table_size
 from ...scene import Scene, wall_lattice
-from ..base import Capabilities, Frame, SolverError, Stats
+from ..base import Capabilities, Frame, SolverBlewUp, SolverError, Stats
 from . import physics as ph
 
 _LIMITERS = ("acoustic", "force", "viscous", "output")
 _CHUNK = 2000  # steps per compiled call: bounds the dt log, keeps Ctrl-C responsive
-
-
-class SolverBlewUp(SolverError):
-    """Non-finite state; ``time`` is the simulated time reached."""
-
-    def __init__(self, reason: str, time: float):
-        super().__init__(reason)
-        self.reason, self.time = reason, time
 
 
 class ReferenceSolver:

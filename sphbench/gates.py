@@ -1,0 +1,42 @@
+"""Gate verdicts: a case's ``[gates]`` bounds evaluated on a run's metrics."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class GateResult:
+    metric: str
+    value: float
+    bound: str        # e.g. "<= 0.03"
+    passed: bool
+    margin: float     # relative distance to the bound; negative when breached
+
+    def line(self) -> str:
+        verdict = "PASS" if self.passed else "FAIL"
+        return f"{self.metric} = {self.value:.4g} (bound {self.bound}): {verdict}, margin {self.margin:+.1%}"
+
+
+def _rel(x: float, ref: float) -> float:
+    return x / abs(ref) if ref else x
+
+
+def evaluate(gates: dict, metrics: dict[str, float]) -> list[GateResult]:
+    """One result per gate; a missing or non-finite metric fails its gate."""
+    out = []
+    for metric, spec in gates.items():
+        value = float(metrics.get(metric, math.nan))
+        (kind, b), = spec.items()
+        if kind == "max":
+            bound, margin = f"<= {b:g}", _rel(b - value, b)
+        elif kind == "min":
+            bound, margin = f">= {b:g}", _rel(value - b, b)
+        else:
+            lo, hi = b
+            bound = f"in [{lo:g}, {hi:g}]"
+            margin = min(value - lo, hi - value) / (abs(hi - lo) or 1.0)
+        passed = math.isfinite(value) and margin >= 0
+        out.append(GateResult(metric, value, bound, passed, margin if math.isfinite(margin) else -math.inf))
+    return out

@@ -1,0 +1,140 @@
+"""Run one case on one solver: build the scene, step to every output, observe, write results.
+
+The run is advanced in chunks sized to take about a quarter second of wall time each, so
+the progress bar moves and a blow-up is seen promptly; a non-finite frame (or a solver
+that raises ``SolverBlewUp``) ends the run as
+``unstable: <reason> at t = <time>``, with everything observed so far still written.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+from . import gates as gates_mod
+from . import results, solvers
+from .case import Case
+from .solvers import SolverBlewUp, SolverError
+from .validations import get_kind
+from .vtk import VtkSeries
+
+_CHUNK_WALL = 0.25  # s of wall time per advance() call, for progress and watchdog
+
+
+@dataclass
+class RunOutcome:
+    case: Case
+    solver: str
+    status: str                 # "completed", "unstable: ...", "failed: ..."
+    evaluation: object | None
+    gates: list
+    cost: dict
+    run_dir: Path
+    results_path: Path
+
+    @property
+    def completed(self) -> bool:
+        return self.status == "completed"
+
+
+def _nonfinite(frame) -> bool:
+    return not all(np.all(np.isfinite(a)) for a in (frame.positions, frame.velocities, frame.density, frame.pressure))
+
+
+class _Progress:
+    """A rich progress bar on a terminal; nothing otherwise."""
+
+    def __init__(self, console: Console, enabled: bool, label: str, end: float):
+        self.bar = None
+        if enabled and console.is_terminal:
+            self.bar = Progress(TextColumn("[bold]{task.description}"), BarColumn(),
+                                TextColumn("t = {task.completed:.4g}/{task.total:.4g} s"),
+                                TextColumn("{task.fields[steps]} steps"),
+                                TextColumn("{task.fields[rate]} particle-steps/s"),
+                                TimeElapsedColumn(), console=console, transient=True)
+            self.task = self.bar.add_task(label, total=end, steps=0, rate="-")
+            self.bar.start()
+
+    def update(self, t: float, steps: int, rate: float) -> None:
+        if self.bar:
+            self.bar.update(self.task, completed=t, steps=steps, rate=f"{rate:.3g}")
+
+    def close(self) -> None:
+        if self.bar:
+            self.bar.stop()
+
+
+def run_case(case: Case, solver_name: str = "reference", out: Path = Path("reports"),
+             console: Console | None = None, progress: bool = True) -> RunOutcome:
+    """Run ``case`` on ``solver_name``; raises CaseError/SolverError before anything starts."""
+    console = console or Console()
+    kind = get_kind(case.kind)
+    scene = kind.build_scene(case)
+    solver_cls = solvers.get(solver_name)
+    missing = solver_cls.capabilities.missing(scene.requirements())
+    if missing:
+        raise SolverError(f"solver {solver_name!r} cannot run case {case.name!r}: {'; '.join(missing)}")
+    solver = solver_cls(case["solver"])
+    observer = kind.Observer(case, scene)
+    run_dir = results.new_run_dir(out, case, solver_name)
+    series = VtkSeries(run_dir / "vtk")
+    status = "completed"
+    n = scene.n_particles
+    wall0 = time.perf_counter()
+    bar = _Progress(console, progress, f"{case.name} / {solver_name}", scene.end_time)
+    try:
+        solver.start(scene)
+        frame = solver.advance(0.0)
+        observer.observe(frame)
+        series.write(frame)
+        t = 0.0
+        chunk = scene.output_times[0] / 4
+        for t_out in scene.output_times:
+            while t < t_out:
+                target = min(t_out, t + chunk)
+                if t_out - target < 1e-9 * t_out:
+                    target = t_out
+                tic = time.perf_counter()
+                frame = solver.advance(target)
+                elapsed = time.perf_counter() - tic
+                t = target
+                if _nonfinite(frame):
+                    raise SolverBlewUp("non-finite values", frame.time)
+                chunk *= min(2.0, max(0.5, _CHUNK_WALL / max(elapsed, 1e-6)))
+                st = solver.stats()
+                bar.update(t, st.steps, n * st.steps / max(st.stepping_s, 1e-9))
+            observer.observe(frame)
+            series.write(frame)
+    except SolverBlewUp as e:
+        status = f"unstable: {e}"
+    except SolverError as e:
+        status = f"failed: {e}"
+    finally:
+        bar.close()
+    st = solver.stats()
+    evaluation = observer.result() if observer.times else None
+    gate_results = gates_mod.evaluate(case["gates"], evaluation.metrics if evaluation else {})
+    cost = {
+        "wall_time_s": time.perf_counter() - wall0,
+        "compile_s": st.compile_s,
+        "stepping_s": st.stepping_s,
+        "steps": st.steps,
+        "n_particles": n,
+        "particle_steps_per_s": n * st.steps / st.stepping_s if st.stepping_s > 0 else math.nan,
+        "simulated_s": float(observer.times[-1]) if observer.times else 0.0,
+        "threads": st.threads,
+        "dt_min": st.dt_min,
+        "dt_max": st.dt_max,
+        "dt_limiters": ", ".join(f"{k}={v}" for k, v in st.dt_limiter_counts.items()),
+    }
+    dt = solver.time_steps() if hasattr(solver, "time_steps") else np.empty(0)
+    ds = results.dataset(case, solver_name, solver.version(), status, evaluation, gate_results, cost, dt)
+    path = results.write_atomic(ds, run_dir / "results.nc")
+    return RunOutcome(case, solver_name, status, evaluation, gate_results, cost, run_dir, path)
+
