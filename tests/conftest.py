@@ -1,0 +1,29 @@
+import numpy as np
+import pytest
+
+from sphbench.scene import EOS, Boundary, Physics, Scene, Viscosity, lattice
+from sphbench.sdf import BoxContainer
+
+
+def periodic_scene(dim=2, n_across=12, viscosity=None, gravity=None, pressure_gradient="symmetric",
+                   jitter=0.0, velocities=None, end=0.01, kernels=None):
+    """A fully periodic box of fluid (no walls): for conservation and sign tests."""
+    L = 1.0
+    dx = L / n_across
+    pos = lattice(np.zeros(dim), np.full(dim, L), dx)
+    rng = np.random.default_rng(1)
+    pos = pos + jitter * dx * rng.uniform(-1, 1, pos.shape)
+    vel = np.zeros_like(pos) if velocities is None else velocities(pos)
+    phys = Physics(eos=EOS("tait", 1000.0, 10.0), boundary=Boundary("penalty"),
+                   gravity=None if gravity is None else np.asarray(gravity, float),
+                   viscosity=viscosity, pressure_gradient=pressure_gradient,
+                   **({"kernels": kernels} if kernels else {}))
+    return Scene(dimension=dim, spacing=dx, support_radius=3 * dx, positions=pos, velocities=vel,
+                 mass=1000.0 * dx**dim, container=BoxContainer(np.zeros(dim), np.full(dim, L), np.zeros(dim, bool)),
+                 period=np.full(dim, L), physics=phys, end_time=end, cfl=0.25,
+                 output_times=np.array([end]))
+
+
+@pytest.fixture
+def make_periodic_scene():
+    return periodic_scene

@@ -1,0 +1,82 @@
+"""Case files: every key validated; bad input is a one-line error naming file and key, exit 2."""
+
+import textwrap
+
+import pytest
+
+from sphbench import case as case_mod, cli
+from sphbench.case import CaseError
+
+GOOD = (case_mod.CASES_DIR / "hydrostatic.toml").read_text()
+
+
+def write(tmp_path, text, name="c.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return str(p)
+
+
+@pytest.mark.parametrize("edit,key,words", [
+    (("particles_across = 40", "particles_across = -5"), "resolution.particles_across", "> 0"),
+    (("particles_across = 40", "particles_across = 4.5"), "resolution.particles_across", "integer"),
+    (("fluid_height = 1.0", "fluid_height = 2.0"), "geometry.fluid_height", "higher than the tank"),
+    (("cfl = 0.25", "cfl = \"fast\""), "time.cfl", "number"),
+    (("[time]", "[time]\nbogus = 1"), "time.bogus", "unknown key"),
+    (("kind = \"hydrostatic\"", "kind = \"vortex\""), "kind", "unknown kind"),
+    (("kind = \"tait\"", "kind = \"ideal_gas\""), "physics.eos.kind", "one of"),
+    (("pressure_rel_l2 = { max = 0.03 }", "speed_of_light = { max = 1 }"), "gates.speed_of_light", "unknown metric"),
+    (("pressure_rel_l2 = { max = 0.03 }", "pressure_rel_l2 = { under = 1 }"), "gates.pressure_rel_l2", "max"),
+    (("gravity = [0.0, -9.81]", "gravity = [0.0, 9.81]"), "physics.gravity", "-y"),
+])
+def test_bad_values_name_file_and_key(tmp_path, edit, key, words):
+    assert edit[0] in GOOD
+    path = write(tmp_path, GOOD.replace(edit[0], edit[1], 1))
+    with pytest.raises(CaseError) as e:
+        case_mod.load(path)
+    msg = str(e.value)
+    assert msg.startswith(f"{path}: {key}: ") and words in msg and "\n" not in msg
+
+
+def test_not_toml(tmp_path):
+    path = write(tmp_path, "kind = [")
+    with pytest.raises(CaseError, match="not valid TOML"):
+        case_mod.load(path)
+
+
+def test_overrides_parse_as_toml_and_bare_words():
+    c = case_mod.load("hydrostatic", ["resolution.particles_across=20", "time.end=1.5",
+                                      "physics.kernels.density=cubic", "geometry.tank=[2.0, 1.5]"])
+    assert c["resolution.particles_across"] == 20 and c["time.end"] == 1.5
+    assert c["physics.kernels.density"] == "cubic" and c["geometry.tank"] == [2.0, 1.5]
+    with pytest.raises(CaseError, match="resolution.particles_across"):
+        case_mod.load("hydrostatic", ["resolution.particles_across=0"])
+    with pytest.raises(CaseError, match="expected dotted.key=value"):
+        case_mod.load("hydrostatic", ["nonsense"])
+
+
+def test_defaults_fill_the_resolved_parameters():
+    c = case_mod.load("hydrostatic")
+    assert c["physics.eos.exponent"] == 7.0 and c["physics.pressure_gradient"] == "symmetric"
+    assert "particles_across = 40" in c.toml()
+    assert c.digest() != case_mod.load("hydrostatic", ["time.end=1.0"]).digest()
+
+
+@pytest.mark.parametrize("argv,words", [
+    (["run", "no_such_case"], "unknown case 'no_such_case'"),
+    (["run", "hydrostatic", "--set", "resolution.particles_across=-1"], "resolution.particles_across"),
+    (["run", "hydrostatic", "--solver", "nosolver"], "unknown solver 'nosolver'"),
+    (["run", "hydrostatic", "--solver", "os.path:nothing"], "cannot be loaded"),
+])
+def test_cli_bad_input_exits_2_with_one_line(tmp_path, capsys, argv, words):
+    assert cli.main(argv + ["--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: ") and words in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "runs").exists(), "nothing may be written for refused input"
+
+
+def test_list_cases_and_solvers(capsys):
+    assert cli.main(["list", "cases"]) == 0
+    assert "hydrostatic" in capsys.readouterr().out
+    assert cli.main(["list", "solvers"]) == 0
+    out = capsys.readouterr().out
+    assert "reference" in out and "available" in out

@@ -1,0 +1,79 @@
+"""The hydrostatic case end to end on the reference solver (coarse, short)."""
+
+import meshio
+import numpy as np
+import pytest
+import xarray as xr
+
+from sphbench import analytic, case as case_mod, cli
+from sphbench.runner import run_case
+from sphbench.solvers import Frame
+from sphbench.validations import hydrostatic
+
+SHORT = ["resolution.particles_across=20", "time.end=1.5", "physics.gravity_ramp=0.5", "time.outputs=15"]
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reports")
+    c = case_mod.load("hydrostatic", SHORT)
+    return run_case(c, "reference", out, progress=False)
+
+
+def test_short_run_is_hydrostatic(short_run):
+    m = short_run.evaluation.metrics
+    assert short_run.completed
+    assert m["pressure_rel_l2"] < 0.06      # measured 0.040 at 20 across; the default case is gated at 0.03
+    assert m["max_speed"] < 0.05            # m/s; sqrt(gH) = 3.1 m/s
+    assert abs(m["column_height_error"]) < 0.01
+
+
+def test_results_file_reads_back(short_run):
+    ds = xr.open_dataset(short_run.results_path)
+    assert ds.attrs["status"] == "completed" and ds.attrs["solver"] == "reference"
+    assert ds.attrs["case"] == "hydrostatic" and "particles_across = 20" in ds.attrs["parameters"]
+    assert ds["pressure_rel_l2"].item() == pytest.approx(short_run.evaluation.metrics["pressure_rel_l2"])
+    assert ds.attrs["steps"] > 100 and ds.attrs["particle_steps_per_s"] > 0 and ds["dt"].size == ds.attrs["steps"]
+    assert ds["pressure_rel_l2_series"].sizes["time"] == 16
+    assert {"pressure_sim", "pressure_ref"} <= set(ds.data_vars) and "gate_passed" in ds
+    deep = ds["pressure_ref"].sel(y=0.5, method="nearest").item()
+    assert ds["pressure_sim"].sel(y=0.5, method="nearest").item() == pytest.approx(deep, rel=0.08)
+
+
+def test_vtk_series_reads_back(short_run):
+    vtk = short_run.run_dir / "vtk"
+    frames = sorted(vtk.glob("frame_*.vtu"))
+    assert len(frames) == 16 and (vtk / "series.pvd").read_text().count("<DataSet") == 16
+    mesh = meshio.read(frames[-1])
+    assert mesh.points.shape[1] == 3 and np.all(mesh.points[:, 2] == 0)
+    assert mesh.point_data["velocity"].shape == (mesh.points.shape[0], 3)
+    assert {"velocity", "density", "pressure"} <= set(mesh.point_data)
+    assert mesh.point_data["pressure"].max() > 0.5 * 1000 * 9.81 * 1.0
+
+
+@pytest.mark.parametrize("over", [[], ["geometry.fluid_height=0.6"], ["physics.gravity=[0, -3.7]"],
+                                  ["physics.eos.rho0=800"], ["geometry.tank=[2.0, 1.0]", "geometry.fluid_height=0.5"]])
+def test_reference_moves_with_the_case(over):
+    """A frame holding the exact hydrostatic pressure scores ~0 whatever H, g, rho0 or tank."""
+    c = case_mod.load("hydrostatic", over)
+    scene = hydrostatic.build_scene(c)
+    g = -scene.physics.gravity[1]
+    p = analytic.hydrostatic_pressure(scene.positions[:, 1], scene.physics.eos.rho0, g, c["geometry.fluid_height"])
+    frame = Frame(scene.end_time, scene.positions, np.zeros_like(scene.positions), np.full(len(p), 1000.0), p)
+    obs = hydrostatic.Observer(c, scene)
+    obs.observe(frame)
+    assert obs.result().metrics["pressure_rel_l2"] < 1e-12
+    frame.pressure = p * 1.1
+    obs = hydrostatic.Observer(c, scene)
+    obs.observe(frame)
+    assert obs.result().metrics["pressure_rel_l2"] == pytest.approx(0.1)
+
+
+def test_cli_run_prints_summary_and_writes(tmp_path, capsys):
+    code = cli.main(["run", "hydrostatic", "--quiet", "--out", str(tmp_path),
+                     "--set", "resolution.particles_across=10", "--set", "time.end=0.3", "--set", "time.outputs=2",
+                     "--set", "gates.pressure_rel_l2.max=1e-9"])
+    out = capsys.readouterr().out
+    assert code == 1, "an impossible gate must give exit status 1"
+    assert "pressure_rel_l2" in out and "FAIL" in out and "particle-steps/s" in out
+    assert list(tmp_path.glob("runs/hydrostatic/reference/*/results.nc"))

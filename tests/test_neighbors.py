@@ -1,0 +1,63 @@
+"""Spatial-hash neighbour search equals brute force (cKDTree), open and periodic."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+from scipy.spatial import cKDTree
+
+from sphbench.neighbors import neighbor_pairs
+
+
+def brute_pairs(x, h, box=None):
+    n = len(x)
+    d = x[:, None, :] - x[None, :, :]
+    if box is not None:
+        d -= box * np.rint(d / box)
+    r2 = np.sum(d * d, axis=2)
+    i, j = np.nonzero(np.triu(r2 < h * h, k=1))
+    return set(zip(i.tolist(), j.tolist()))
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_random_particles_match_kdtree(dim):
+    rng = np.random.default_rng(7)
+    x = rng.random((1500, dim))
+    h = 0.08 if dim == 2 else 0.15
+    expected = cKDTree(x).query_pairs(h * (1 - 1e-12))
+    assert neighbor_pairs(x, h) == expected and len(expected) > 1000
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_particles_exactly_on_cell_borders(dim):
+    """Lattice points at integer multiples of h sit on cell borders; pairs at r == h are not neighbours."""
+    h = 0.25
+    g = np.arange(0, 5) * h
+    x = np.stack(np.meshgrid(*[g] * dim, indexing="ij"), axis=-1).reshape(-1, dim)
+    x = np.vstack([x, x[:7] + 0.5 * h])
+    assert neighbor_pairs(x, h, origin=np.zeros(dim)) == brute_pairs(x, h)
+    assert neighbor_pairs(x, h * 1.0000001, origin=np.zeros(dim)) == brute_pairs(x, h * 1.0000001)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_periodic_seam_matches_brute_force(dim):
+    rng = np.random.default_rng(3)
+    box = np.array([1.0, 0.7, 0.9][:dim])
+    x = rng.random((600, dim)) * box
+    x[:20, 0] = rng.choice([1e-9, box[0] - 1e-9], 20)  # crowd the seam
+    h = 0.12
+    got = neighbor_pairs(x, h, period=box, origin=np.zeros(dim))
+    assert got == brute_pairs(x, h, box)
+    across = [p for p in got if abs(x[p[0], 0] - x[p[1], 0]) > 0.5]
+    assert across, "some pairs must connect across the periodic seam"
+
+
+def test_period_shorter_than_two_supports_is_refused():
+    with pytest.raises(ValueError, match="twice the support"):
+        neighbor_pairs(np.random.rand(10, 2), 0.3, period=np.array([0.5, 0.0]), origin=np.zeros(2))
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(2, 3), st.integers(2, 120), st.floats(0.02, 0.4), st.integers(0, 10**6))
+def test_property_equals_brute_force(dim, n, h, seed):
+    x = np.random.default_rng(seed).random((n, dim))
+    assert neighbor_pairs(x, h) == brute_pairs(x, h)

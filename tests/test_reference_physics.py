@@ -1,0 +1,56 @@
+"""Physics choices of the reference solver, pinned by tests (see solvers/reference/physics.py)."""
+
+import numpy as np
+import pytest
+
+from sphbench.scene import Viscosity
+from sphbench.solvers import SolverError
+from sphbench.solvers.reference import ReferenceSolver
+
+
+def run(scene, t):
+    s = ReferenceSolver()
+    s.start(scene)
+    return s, s.advance(t)
+
+
+def shear(pos):
+    return np.stack([0.01 * np.sin(2 * np.pi * pos[:, 1]), np.zeros(len(pos))], axis=1)
+
+
+@pytest.mark.parametrize("kind", ["seed", "artificial"])
+def test_seed_viscosity_damps_relative_motion(make_periodic_scene, kind):
+    """+mu lap(u) (our reading of seed eq. 15) decays a shear wave; the other sign would grow it."""
+    visc = Viscosity("seed", nu=1e-2) if kind == "seed" else Viscosity("artificial", alpha=1.0)
+    scene = make_periodic_scene(viscosity=visc, velocities=shear, end=0.05)
+    _, f = run(scene, 0.05)
+    e0 = np.sum(shear(scene.positions) ** 2)
+    e1 = np.sum(f.velocities**2)
+    assert e1 < 0.99 * e0
+    if kind == "seed":  # decay rate of the mode exp(-nu k^2 t) within 20%
+        expected = np.exp(-2 * 1e-2 * (2 * np.pi) ** 2 * 0.05)
+        assert e1 / e0 == pytest.approx(expected, rel=0.2)
+
+
+@pytest.mark.parametrize("gradient", ["symmetric", "seed"])
+def test_momentum_under_pressure_forces(make_periodic_scene, gradient):
+    """The symmetric form conserves momentum exactly; the seed's literal form does not."""
+    scene = make_periodic_scene(jitter=0.2, pressure_gradient=gradient, end=0.02)
+    _, f = run(scene, 0.02)
+    p = f.velocities.sum(axis=0)
+    scale = np.abs(f.velocities).sum()
+    if gradient == "symmetric":
+        assert np.all(np.abs(p) < 1e-10 * scale)
+    else:
+        assert np.any(np.abs(p) > 1e-6 * scale)
+
+
+def test_gravity_accelerates_a_free_periodic_box(make_periodic_scene):
+    scene = make_periodic_scene(gravity=[0.0, -9.81], end=0.01)
+    _, f = run(scene, 0.01)
+    np.testing.assert_allclose(f.velocities[:, 1], -9.81 * 0.01, rtol=1e-9)
+
+
+def test_unknown_option_refused():
+    with pytest.raises(SolverError, match="takes no options"):
+        ReferenceSolver({"turbo": True})
