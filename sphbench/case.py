@@ -141,7 +141,9 @@ BOUNDARY_SCHEMA = {
     "kind": Field(choice("penalty", "wall_particles"),
                   doc="penalty: seed eq. 17 on the wall SDF (free slip, no wall density); "
                       "wall_particles: fixed layers, Adami et al. 2012 (no-slip)"),
-    "stiffness": Field(positive(), None, "k_s per unit mass, 1/s^2 (default (c0/dx)^2)"),
+    "stiffness": Field(positive(), None, "k_s per unit mass, 1/s^2 (penalty; default (c0/dx)^2)"),
+    "slip": Field(choice("no_slip", "free_slip"), "no_slip",
+                  "wall_particles: no_slip mirrors the fluid velocity in viscous terms, free_slip drops them"),
 }
 KERNELS_SCHEMA = {
     "density": Field(choice("poly6", "spiky", "cubic", "wendland_c2"), "poly6"),

@@ -31,8 +31,9 @@ class Viscosity:
 
 @dataclass(frozen=True)
 class Boundary:
-    kind: str  # "penalty" (seed eq. 17)
+    kind: str  # "penalty" (seed eq. 17) or "wall_particles" (Adami et al. 2012)
     stiffness: float | None = None
+    slip: str = "no_slip"  # wall_particles: "no_slip" or "free_slip"
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,7 @@ from __future__ import annotations
 import importlib
 from types import ModuleType
 
-KINDS = ("hydrostatic",)
+KINDS = ("hydrostatic", "dam_break")
 
 
 def get_kind(kind: str) -> ModuleType:

@@ -35,8 +35,8 @@ from ...sdf import box_container_sdf
 H, DX, MASS, RHO0, C0, GAMMA, NU, ALPHA, KS, RP, RAMP, CFL = range(12)
 N_FLOAT = 12
 # integer parameters
-K_DENS, K_PRES, K_VISC, EOS_KIND, VISC_KIND, PGRAD, CLAMP, HAS_GRAVITY, PENALTY = range(9)
-N_INT = 9
+K_DENS, K_PRES, K_VISC, EOS_KIND, VISC_KIND, PGRAD, CLAMP, HAS_GRAVITY, PENALTY, NO_SLIP = range(10)
+N_INT = 10
 EOS_TAIT, EOS_LINEAR = 0, 1
 VISC_NONE, VISC_SEED, VISC_ARTIFICIAL = 0, 1, 2
 PGRAD_SYMMETRIC, PGRAD_SEED = 0, 1
@@ -178,6 +178,8 @@ def force_pass(t, x, v, vb, wall, rho, p, nbr, count, period, fp, ip, gravity, l
             else:  # seed eqs. 13-14: a_i = -(1/rho_i) sum_j (m_j/rho_j) p_j grad W_ij
                 coef = -m * p[j] / (rho[j] * rho[i])
             visc = ip[VISC_KIND]
+            if wall[j] and not ip[NO_SLIP]:
+                visc = VISC_NONE  # free slip: walls exert no viscous stress (Adami et al. 2012)
             vdotx = v0 * x0 + v1 * x1 + v2 * x2
             if visc == VISC_ARTIFICIAL and vdotx < 0.0:  # Monaghan 1992 eq. 4.1 (beta = 0)
                 mu = h * vdotx / (r2 + eps)

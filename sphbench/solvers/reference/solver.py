@@ -71,6 +71,7 @@ class ReferenceSolver:
             ip[ph.VISC_KIND], fp[ph.ALPHA] = ph.VISC_ARTIFICIAL, visc.alpha
         ip[ph.HAS_GRAVITY] = int(p.gravity is not None)
         ip[ph.PENALTY] = int(p.boundary.kind == "penalty")
+        ip[ph.NO_SLIP] = int(p.boundary.slip == "no_slip")
         self.gravity = np.zeros(d) if p.gravity is None else np.asarray(p.gravity, float)
         box = scene.container
         self.lo, self.hi, self.walled = box.lo.astype(float), box.hi.astype(float), box.walled.astype(np.bool_)

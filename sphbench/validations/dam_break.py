@@ -1,0 +1,129 @@
+"""Dam break on a dry floor: surge front against Martin & Moyce (1952) and Koshizuka & Oka (1996).
+
+A column ``geometry.column = [a, height]`` stands against the left wall (x = 0) of a closed
+tank; ``resolution.particles_across`` counts particles across its width a. The comparison
+is nondimensional, as both data sets are (reference/sources.toml): T = t sqrt(2 g / a) and
+Z = x_front / a, where the front x_front is the largest x among fluid particles within two
+particle spacings of the floor.
+
+Metrics: ``front_rel_error_<set>`` = mean over the data set's points with 1 <= T <= 3 of
+|Z_sim - Z_exp| / Z_exp, Z_sim interpolated linearly between outputs; ``front_rel_error_mm``
+pools both Martin & Moyce columns. Points beyond the simulated time are not used.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from .. import case as case_mod, refdata
+from ..case import Case, Field
+from ..scene import Scene, lattice
+from ..sdf import BoxContainer
+from . import common
+
+GEOMETRY_SCHEMA = {
+    "column": Field(case_mod.vector((2,), positive_entries=True), doc="[width a, height] of the water column, m"),
+    "tank": Field(case_mod.vector(positive_entries=True), doc="tank extent [x, y] or [x, y, z], m"),
+    "depth": Field(case_mod.positive(), 0.1, "z extent of tank and column in 3D when tank has 2 entries, m"),
+}
+
+DATA_SETS = {"mm_a1125": "martin_moyce_1952_a1125", "mm_a225": "martin_moyce_1952_a225",
+             "ko": "koshizuka_oka_1996"}
+T_WINDOW = (1.0, 3.0)
+
+METRICS = {
+    "front_rel_error_mm": ("1", "mean |Z - Z_exp|/Z_exp, both Martin & Moyce columns, 1 <= T <= 3"),
+    **{f"front_rel_error_{k}": ("1", f"mean |Z - Z_exp|/Z_exp against {v}, 1 <= T <= 3") for k, v in DATA_SETS.items()},
+    "front_final": ("1", "Z = x_front / a at the end of the run"),
+}
+
+
+def check_case(case: Case) -> None:
+    common.check_physics(case)
+    g = case["physics.gravity"]
+    if g is None or g[1] >= 0 or any(c != 0 for i, c in enumerate(g) if i != 1):
+        raise case.error("physics.gravity", "a dam break needs gravity along -y only")
+    (a, height), tank = case["geometry.column"], case["geometry.tank"]
+    if a > tank[0] or height > tank[1]:
+        raise case.error("geometry.column", f"the column {a:g} x {height:g} m does not fit in the tank")
+
+
+def scales(case: Case) -> tuple[float, float]:
+    """(a, g): the column width and gravity magnitude of the nondimensionalisation."""
+    return case["geometry.column"][0], -case["physics.gravity"][1]
+
+
+def build_scene(case: Case) -> Scene:
+    d = case["dimension"]
+    a, height = case["geometry.column"]
+    dx = a / case["resolution.particles_across"]
+    tank = list(case["geometry.tank"])
+    if d == 3 and len(tank) == 2:
+        tank.append(case["geometry.depth"])
+    tank = np.array(tank[:d])
+    hi = np.array([a, height, tank[2] if d == 3 else 0.0][:d])
+    hi = np.floor(hi / dx + 1e-9) * dx
+    pos = lattice(np.zeros(d), hi, dx)
+    phys = common.physics(case)
+    return Scene(
+        dimension=d, spacing=dx, support_radius=case["resolution.support_ratio"] * dx,
+        positions=pos, velocities=np.zeros_like(pos), mass=phys.eos.rho0 * dx**d,
+        container=BoxContainer(np.zeros(d), tank, np.ones(d, dtype=bool)),
+        period=np.zeros(d), physics=phys, end_time=case["time.end"], cfl=case["time.cfl"],
+        output_times=common.output_times(case),
+    )
+
+
+def front_position(positions: np.ndarray, spacing: float) -> float:
+    """Largest x among particles within two spacings of the floor (y = 0); nan if none."""
+    near = positions[:, 1] < 2.0 * spacing
+    return float(positions[near, 0].max()) if near.any() else float("nan")
+
+
+def front_error(T_sim: np.ndarray, Z_sim: np.ndarray, T_exp: np.ndarray, Z_exp: np.ndarray) -> tuple[float, int]:
+    """Mean relative error of the simulated front at the experimental times in T_WINDOW
+    (and within the simulated span); returns (error, points used)."""
+    use = (T_exp >= T_WINDOW[0]) & (T_exp <= T_WINDOW[1]) & (T_exp <= T_sim.max())
+    if not use.any():
+        return float("nan"), 0
+    Z = np.interp(T_exp[use], T_sim, Z_sim)
+    return float(np.mean(np.abs(Z - Z_exp[use]) / Z_exp[use])), int(use.sum())
+
+
+class Observer:
+    def __init__(self, case: Case, scene: Scene):
+        self.a, self.g = scales(case)
+        self.dx = scene.spacing
+        self.times, self.front = [], []
+
+    def observe(self, frame) -> None:
+        self.times.append(frame.time)
+        self.front.append(front_position(frame.positions, self.dx))
+
+    def result(self) -> common.Evaluation:
+        t = np.array(self.times)
+        x = np.array(self.front)
+        T = t * np.sqrt(2.0 * self.g / self.a)
+        Z = x / self.a
+        metrics, profiles, used = {}, {}, {}
+        pooled = []
+        for key, name in DATA_SETS.items():
+            ds = refdata.load(name)
+            err, n = front_error(T, Z, ds["T"], ds["Z"])
+            metrics[f"front_rel_error_{key}"] = err
+            used[key] = n
+            if key.startswith("mm") and n:
+                pooled.append((err, n))
+            profiles[f"{key}_Z"] = (f"{key}_T", ds["Z"], {"long_name": ds.meta["citation"], "units": "1"})
+            profiles[f"{key}_T"] = (f"{key}_T", ds["T"], {"units": "1"})
+        metrics["front_rel_error_mm"] = (sum(e * n for e, n in pooled) / sum(n for _, n in pooled)) if pooled else float("nan")
+        metrics["front_final"] = float(Z[-1])
+        prof = xr.Dataset({k: xr.DataArray(v[1], dims=v[0], attrs=v[2]) for k, v in profiles.items()})
+        prof.attrs["reference_points_used"] = ", ".join(f"{k}={n}" for k, n in used.items())
+        return common.Evaluation(
+            metrics=metrics, times=t,
+            series={"front_position": x, "front_T": T, "front_Z": Z},
+            profiles=prof,
+            units={**{m: "1" for m in METRICS}, "front_position": "m", "front_T": "1", "front_Z": "1"},
+        )
