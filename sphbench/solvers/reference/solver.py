@@ -28,7 +28,7 @@ class ReferenceSolver:
         dimension=frozenset({2, 3}),
         eos=frozenset({"tait", "linear"}),
         boundary=frozenset({"penalty", "wall_particles"}),
-        viscosity=frozenset({"seed", "artificial", "none"}),
+        viscosity=frozenset({"seed", "artificial"}),
         pressure_gradient=frozenset({"symmetric", "seed"}),
         periodic=True,
         gravity_ramp=True,
