@@ -27,6 +27,7 @@ def write(tmp_path, text, name="c.toml"):
     (("pressure_rel_l2 = { max = 0.03 }", "speed_of_light = { max = 1 }"), "gates.speed_of_light", "unknown metric"),
     (("pressure_rel_l2 = { max = 0.03 }", "pressure_rel_l2 = { under = 1 }"), "gates.pressure_rel_l2", "max"),
     (("gravity = [0.0, -9.81]", "gravity = [0.0, 9.81]"), "physics.gravity", "-y"),
+    (("tank = [1.0, 1.2]", "tank = [0.1, 1.2]"), "geometry.tank", "farther than the support radius"),
 ])
 def test_bad_values_name_file_and_key(tmp_path, edit, key, words):
     assert edit[0] in GOOD

@@ -77,3 +77,13 @@ def test_cli_run_prints_summary_and_writes(tmp_path, capsys):
     assert code == 1, "an impossible gate must give exit status 1"
     assert "pressure_rel_l2" in out and "FAIL" in out and "particle-steps/s" in out
     assert list(tmp_path.glob("runs/hydrostatic/reference/*/results.nc"))
+
+
+def test_3d_column_runs(tmp_path):
+    c = case_mod.load("hydrostatic", ["dimension=3", "resolution.particles_across=8", "resolution.support_ratio=2.5",
+                                      "geometry.depth=0.8", "time.end=0.4", "physics.gravity_ramp=0.2", "time.outputs=4"])
+    out = run_case(c, "reference", tmp_path, progress=False)
+    assert out.completed and np.isfinite(out.evaluation.metrics["pressure_rel_l2"])
+    assert out.evaluation.metrics["pressure_rel_l2"] < 0.5   # coarse and short: a sanity bound only
+    mesh = meshio.read(sorted((out.run_dir / "vtk").glob("frame_*.vtu"))[-1])
+    assert np.ptp(mesh.points[:, 2]) > 0.5

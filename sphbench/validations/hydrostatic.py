@@ -27,7 +27,7 @@ from . import common
 GEOMETRY_SCHEMA = {
     "tank": Field(case_mod.vector(positive_entries=True), doc="tank extent [x, y] or [x, y, z], m"),
     "fluid_height": Field(case_mod.positive(), doc="column height H, m"),
-    "depth": Field(case_mod.positive(), 0.25, "z extent of the tank in 3D when tank has 2 entries, m"),
+    "depth": Field(case_mod.positive(), 0.5, "z extent of the tank in 3D when tank has 2 entries, m"),
 }
 
 METRICS = {
@@ -46,8 +46,14 @@ def check_case(case: Case) -> None:
     if H > tank[1]:
         raise case.error("geometry.fluid_height", f"the fluid ({H:g} m) is higher than the tank ({tank[1]:g} m)")
     dx = H / case["resolution.particles_across"]
-    if tank[0] < dx:
-        raise case.error("geometry.tank", f"the tank is narrower than one particle spacing ({dx:g} m)")
+    h = case["resolution.support_ratio"] * dx
+    extents = [("geometry.tank", _tank(case)[0]), ("geometry.fluid_height", H)]
+    if case["dimension"] == 3:
+        extents.append(("geometry.depth" if len(tank) == 2 else "geometry.tank", _tank(case)[2]))
+    for key, length in extents:  # the metric needs particles farther than h from every wall
+        if length < 2 * h + dx:
+            raise case.error(key, f"{length:g} m leaves no fluid farther than the support radius "
+                                  f"{h:g} m from the walls; it must be at least {2 * h + dx:g} m")
 
 
 def _tank(case: Case) -> np.ndarray:
