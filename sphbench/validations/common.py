@@ -8,7 +8,8 @@ import numpy as np
 import xarray as xr
 
 from ..case import Case
-from ..scene import EOS, Boundary, Physics, Viscosity, as_vector
+from ..scene import EOS, Boundary, Physics, Scene, Viscosity, as_vector, lattice
+from ..sdf import BoxContainer
 
 
 @dataclass
@@ -33,6 +34,35 @@ def check_physics(case: Case) -> None:
         v = case[f"physics.{key}"]
         if v is not None and len(v) == 3 and case["dimension"] == 2:
             raise case.error(f"physics.{key}", "has 3 components for a 2D case")
+
+
+def check_vertical_gravity(case: Case, what: str) -> None:
+    g = case["physics.gravity"]
+    if g is None or g[1] >= 0 or any(c != 0 for i, c in enumerate(g) if i != 1):
+        raise case.error("physics.gravity", f"{what} needs gravity along -y only")
+
+
+def tank_extent(case: Case) -> np.ndarray:
+    """``geometry.tank`` in the case's dimension; a 2-entry tank gets z = ``geometry.depth`` in 3D."""
+    tank = list(case["geometry.tank"])
+    if case["dimension"] == 3 and len(tank) == 2:
+        tank.append(case["geometry.depth"])
+    return np.array(tank[: case["dimension"]])
+
+
+def block_in_box_scene(case: Case, fluid_hi: np.ndarray, dx: float) -> Scene:
+    """A fluid lattice block [0, fluid_hi] (whole particles only, so it never overlaps a wall)
+    at rest in the closed box [0, tank]."""
+    d = case["dimension"]
+    pos = lattice(np.zeros(d), np.floor(np.asarray(fluid_hi) / dx + 1e-9) * dx, dx)
+    phys = physics(case)
+    return Scene(
+        dimension=d, spacing=dx, support_radius=case["resolution.support_ratio"] * dx,
+        positions=pos, velocities=np.zeros_like(pos), mass=phys.eos.rho0 * dx**d,
+        container=BoxContainer(np.zeros(d), tank_extent(case), np.ones(d, dtype=bool)),
+        period=np.zeros(d), physics=phys, end_time=case["time.end"], cfl=case["time.cfl"],
+        output_times=output_times(case),
+    )
 
 
 def physics(case: Case) -> Physics:

@@ -18,8 +18,7 @@ import xarray as xr
 
 from .. import case as case_mod, refdata
 from ..case import Case, Field
-from ..scene import Scene, lattice
-from ..sdf import BoxContainer
+from ..scene import Scene
 from . import common
 
 GEOMETRY_SCHEMA = {
@@ -41,9 +40,7 @@ METRICS = {
 
 def check_case(case: Case) -> None:
     common.check_physics(case)
-    g = case["physics.gravity"]
-    if g is None or g[1] >= 0 or any(c != 0 for i, c in enumerate(g) if i != 1):
-        raise case.error("physics.gravity", "a dam break needs gravity along -y only")
+    common.check_vertical_gravity(case, "a dam break")
     (a, height), tank = case["geometry.column"], case["geometry.tank"]
     if a > tank[0] or height > tank[1]:
         raise case.error("geometry.column", f"the column {a:g} x {height:g} m does not fit in the tank")
@@ -55,24 +52,10 @@ def scales(case: Case) -> tuple[float, float]:
 
 
 def build_scene(case: Case) -> Scene:
-    d = case["dimension"]
     a, height = case["geometry.column"]
     dx = a / case["resolution.particles_across"]
-    tank = list(case["geometry.tank"])
-    if d == 3 and len(tank) == 2:
-        tank.append(case["geometry.depth"])
-    tank = np.array(tank[:d])
-    hi = np.array([a, height, tank[2] if d == 3 else 0.0][:d])
-    hi = np.floor(hi / dx + 1e-9) * dx
-    pos = lattice(np.zeros(d), hi, dx)
-    phys = common.physics(case)
-    return Scene(
-        dimension=d, spacing=dx, support_radius=case["resolution.support_ratio"] * dx,
-        positions=pos, velocities=np.zeros_like(pos), mass=phys.eos.rho0 * dx**d,
-        container=BoxContainer(np.zeros(d), tank, np.ones(d, dtype=bool)),
-        period=np.zeros(d), physics=phys, end_time=case["time.end"], cfl=case["time.cfl"],
-        output_times=common.output_times(case),
-    )
+    hi = [a, height] + ([common.tank_extent(case)[2]] if case["dimension"] == 3 else [])
+    return common.block_in_box_scene(case, np.array(hi), dx)
 
 
 def front_position(positions: np.ndarray, spacing: float) -> float:

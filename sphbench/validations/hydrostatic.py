@@ -20,8 +20,7 @@ import xarray as xr
 
 from .. import analytic, case as case_mod, metrics
 from ..case import Case, Field
-from ..scene import Scene, lattice
-from ..sdf import BoxContainer
+from ..scene import Scene
 from . import common
 
 GEOMETRY_SCHEMA = {
@@ -39,49 +38,26 @@ METRICS = {
 
 def check_case(case: Case) -> None:
     common.check_physics(case)
-    g = case["physics.gravity"]
-    if g is None or g[1] >= 0 or any(c != 0 for i, c in enumerate(g) if i != 1):
-        raise case.error("physics.gravity", "a hydrostatic column needs gravity along -y only")
+    common.check_vertical_gravity(case, "a hydrostatic column")
     tank, H = case["geometry.tank"], case["geometry.fluid_height"]
     if H > tank[1]:
         raise case.error("geometry.fluid_height", f"the fluid ({H:g} m) is higher than the tank ({tank[1]:g} m)")
     dx = H / case["resolution.particles_across"]
     h = case["resolution.support_ratio"] * dx
-    extents = [("geometry.tank", _tank(case)[0]), ("geometry.fluid_height", H)]
+    extents = [("geometry.tank", common.tank_extent(case)[0]), ("geometry.fluid_height", H)]
     if case["dimension"] == 3:
-        extents.append(("geometry.depth" if len(tank) == 2 else "geometry.tank", _tank(case)[2]))
+        extents.append(("geometry.depth" if len(tank) == 2 else "geometry.tank", common.tank_extent(case)[2]))
     for key, length in extents:  # the metric needs particles farther than h from every wall
         if length < 2 * h + dx:
             raise case.error(key, f"{length:g} m leaves no fluid farther than the support radius "
                                   f"{h:g} m from the walls; it must be at least {2 * h + dx:g} m")
 
 
-def _tank(case: Case) -> np.ndarray:
-    tank = list(case["geometry.tank"])
-    if case["dimension"] == 3 and len(tank) == 2:
-        tank.append(case["geometry.depth"])
-    if case["dimension"] == 2:
-        tank = tank[:2]
-    return np.array(tank)
-
-
 def build_scene(case: Case) -> Scene:
-    d = case["dimension"]
     H = case["geometry.fluid_height"]
-    dx = H / case["resolution.particles_across"]
-    tank = _tank(case)
-    # whole particles only, so the lattice never overlaps a wall
-    fluid_hi = np.floor(tank / dx + 1e-9) * dx
+    fluid_hi = common.tank_extent(case).copy()
     fluid_hi[1] = H
-    pos = lattice(np.zeros(d), fluid_hi, dx)
-    phys = common.physics(case)
-    return Scene(
-        dimension=d, spacing=dx, support_radius=case["resolution.support_ratio"] * dx,
-        positions=pos, velocities=np.zeros_like(pos), mass=phys.eos.rho0 * dx**d,
-        container=BoxContainer(np.zeros(d), tank, np.ones(d, dtype=bool)),
-        period=np.zeros(d), physics=phys, end_time=case["time.end"], cfl=case["time.cfl"],
-        output_times=common.output_times(case),
-    )
+    return common.block_in_box_scene(case, fluid_hi, H / case["resolution.particles_across"])
 
 
 class Observer:
