@@ -12,7 +12,7 @@ import copy
 import hashlib
 import os
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
@@ -217,7 +217,6 @@ class Case:
     name: str
     path: Path
     params: dict
-    overrides: dict = field(default_factory=dict)
 
     def __getitem__(self, dotted: str) -> Any:
         node = self.params
@@ -317,10 +316,8 @@ def load(name: str, overrides: list[str] | dict | None = None) -> Case:
     except tomllib.TOMLDecodeError as e:
         raise CaseError(f"{path}: not valid TOML: {e}") from None
     items = overrides.items() if isinstance(overrides, dict) else [parse_override(o) for o in overrides or []]
-    applied = {}
     for key, value in items:
         apply_override(raw, key, value)
-        applied[key] = value
     if not isinstance(raw.get("kind"), str):
         raise at("kind", "missing required key (a string naming the validation kind)")
     try:
@@ -332,7 +329,7 @@ def load(name: str, overrides: list[str] | dict | None = None) -> Case:
     schema.pop("gates")
     params = _validate(raw, schema, "", at)
     params["gates"] = _validate_gates(gates, kind.METRICS, at)
-    case = Case(name=path.stem, path=path, params=params, overrides=applied)
+    case = Case(name=path.stem, path=path, params=params)
     kind.check_case(case)
     return case
 

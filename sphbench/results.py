@@ -93,7 +93,3 @@ def write_atomic(ds: xr.Dataset, path: Path) -> Path:
         raise
     return path
 
-
-def read(path: Path) -> xr.Dataset:
-    with xr.open_dataset(path, engine="netcdf4") as ds:
-        return ds.load()

@@ -36,8 +36,10 @@ def test_results_file_reads_back(short_run):
     assert ds.attrs["steps"] > 100 and ds.attrs["particle_steps_per_s"] > 0 and ds["dt"].size == ds.attrs["steps"]
     assert ds["pressure_rel_l2_series"].sizes["time"] == 16
     assert {"pressure_sim", "pressure_ref"} <= set(ds.data_vars) and "gate_passed" in ds
-    deep = ds["pressure_ref"].sel(y=0.5, method="nearest").item()
-    assert ds["pressure_sim"].sel(y=0.5, method="nearest").item() == pytest.approx(deep, rel=0.08)
+    # the deep half of the stored profile (the free surface biases the top bins high; measured
+    # sim/ref 1.02 there at 20 across) lies on rho0 g (H - y)
+    deep = ds.sel(y=slice(0.2, 0.5))
+    np.testing.assert_allclose(deep["pressure_sim"], deep["pressure_ref"], rtol=0.05)
 
 
 def test_vtk_series_reads_back(short_run):

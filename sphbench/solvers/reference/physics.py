@@ -173,7 +173,7 @@ def force_pass(t, x, v, vb, wall, rho, p, nbr, count, period, fp, ip, gravity, l
             if r == 0.0:
                 continue  # coincident particles exert no directed force
             dw_r = kernel_dw(kp, dim, r, h) / r  # grad W_ij = dw_r * x_ij
-            if ip[PGRAD] == PGRAD_SYMMETRIC:  # Monaghan 1992 eq. 3.4, momentum-conserving
+            if ip[PGRAD] == PGRAD_SYMMETRIC:  # Monaghan 1992 (ARA&A 30:543), momentum-conserving
                 coef = -m * (pi_r2 + p[j] / (rho[j] * rho[j]))
             else:  # seed eqs. 13-14: a_i = -(1/rho_i) sum_j (m_j/rho_j) p_j grad W_ij
                 coef = -m * p[j] / (rho[j] * rho[i])
@@ -181,7 +181,7 @@ def force_pass(t, x, v, vb, wall, rho, p, nbr, count, period, fp, ip, gravity, l
             if wall[j] and not ip[NO_SLIP]:
                 visc = VISC_NONE  # free slip: walls exert no viscous stress (Adami et al. 2012)
             vdotx = v0 * x0 + v1 * x1 + v2 * x2
-            if visc == VISC_ARTIFICIAL and vdotx < 0.0:  # Monaghan 1992 eq. 4.1 (beta = 0)
+            if visc == VISC_ARTIFICIAL and vdotx < 0.0:  # Monaghan 1992 artificial viscosity (beta = 0)
                 mu = h * vdotx / (r2 + eps)
                 coef += m * alpha * c0 * mu / (0.5 * (rho[i] + rho[j]))
             coef *= dw_r
