@@ -324,11 +324,12 @@ def load(name: str, overrides: list[str] | dict | None = None) -> Case:
         kind = get_kind(raw["kind"])
     except KeyError as e:
         raise at("kind", str(e.args[0])) from None
-    schema = dict(COMMON_SCHEMA, geometry=kind.GEOMETRY_SCHEMA, gates=None)
+    # a kind that simulates shares COMMON_SCHEMA; one that does not (kernels) brings its own
+    schema = getattr(kind, "SCHEMA", None) or dict(COMMON_SCHEMA, geometry=kind.GEOMETRY_SCHEMA)
     gates = raw.pop("gates", {})
-    schema.pop("gates")
     params = _validate(raw, schema, "", at)
-    params["gates"] = _validate_gates(gates, kind.METRICS, at)
+    metrics = kind.metric_names(params) if hasattr(kind, "metric_names") else kind.METRICS
+    params["gates"] = _validate_gates(gates, metrics, at)
     case = Case(name=path.stem, path=path, params=params)
     kind.check_case(case)
     return case

@@ -16,6 +16,7 @@ from rich.table import Table
 from . import __version__, case as case_mod, solvers
 from .case import CaseError
 from .solvers import SolverError
+from .validations import get_kind
 
 EXIT_OK, EXIT_GATE, EXIT_ERROR = 0, 1, 2
 
@@ -65,20 +66,33 @@ def _list(what: str, console: Console) -> int:
 def _summary(outcome, console: Console) -> None:
     ev = outcome.evaluation
     gates = {g.metric: g for g in outcome.gates}
+    kind = get_kind(outcome.case.kind)
+    shown = ev.metrics if ev else {}
+    if hasattr(kind, "summary_tables") and ev:
+        for title, head, rows in kind.summary_tables(ev):
+            readable = Table(*head, title=title)
+            for row in rows:
+                readable.add_row(*row)
+            console.print(readable)
+        shown = {k: v for k, v in shown.items() if k in gates or k.endswith("_max")}
     table = Table(title=f"{outcome.case.name} on {outcome.solver}: {outcome.status}")
     for col in ("metric", "value", "units", "gate", "verdict"):
         table.add_column(col)
-    for name, value in (ev.metrics.items() if ev else []):
+    for name, value in shown.items():
         g = gates.get(name)
         verdict = "" if g is None else ("[green]PASS[/green]" if g.passed else "[red]FAIL[/red]")
         table.add_row(name, f"{value:.4g}", ev.units.get(name, ""), g.bound if g else "", verdict)
     console.print(table)
     c = outcome.cost
-    console.print(f"cost: {c['wall_time_s']:.1f} s wall ({c['compile_s']:.1f} s compile, "
-                  f"{c['stepping_s']:.1f} s stepping), {int(c['steps'])} steps, {int(c['n_particles'])} particles, "
-                  f"{c['particle_steps_per_s']:.3g} particle-steps/s on {int(c['threads'])} threads")
+    if "steps" in c:
+        console.print(f"cost: {c['wall_time_s']:.1f} s wall ({c['compile_s']:.1f} s compile, "
+                      f"{c['stepping_s']:.1f} s stepping), {int(c['steps'])} steps, {int(c['n_particles'])} particles, "
+                      f"{c['particle_steps_per_s']:.3g} particle-steps/s on {int(c['threads'])} threads")
+    else:
+        console.print(f"cost: {c['wall_time_s']:.1f} s wall")
     console.print(f"results: {outcome.results_path}")
-    console.print(f"vtk:     {outcome.run_dir / 'vtk' / 'series.pvd'}")
+    if (outcome.run_dir / "vtk").is_dir():
+        console.print(f"vtk:     {outcome.run_dir / 'vtk' / 'series.pvd'}")
 
 
 def _run(args, console: Console) -> int:

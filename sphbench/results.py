@@ -70,7 +70,7 @@ def dataset(case: Case, solver: str, solver_version: str, status: str, evaluatio
         ds["gate_passed"] = ("gate", np.array([int(g.passed) for g in gates], dtype=np.int8))
         ds["gate_margin"] = ("gate", [g.margin for g in gates])
     ds.attrs.update({
-        "case": case.name, "kind": case.kind, "description": case["description"],
+        "case": case.name, "kind": case.kind, "description": case.params["description"],
         "tags": ",".join(case.tags), "parameters": case.toml(), "parameters_digest": case.digest(),
         "solver": solver, "solver_version": solver_version, "status": status,
         "sphbench_version": __version__, "git_commit": git_commit(), "machine": machine(),

@@ -75,6 +75,8 @@ def run_case(case: Case, solver_name: str = "reference", out: Path = Path("repor
     """Run ``case`` on ``solver_name``; raises CaseError/SolverError before anything starts."""
     console = console or Console()
     kind = get_kind(case.kind)
+    if not getattr(kind, "SIMULATES", True):
+        return _evaluate_only(case, kind, out)
     scene = kind.build_scene(case)
     solver_cls = solvers.get(solver_name)
     missing = solver_cls.capabilities.missing(scene.requirements())
@@ -138,3 +140,18 @@ def run_case(case: Case, solver_name: str = "reference", out: Path = Path("repor
     path = results.write_atomic(ds, run_dir / "results.nc")
     return RunOutcome(case, solver_name, status, evaluation, gate_results, cost, run_dir, path)
 
+
+
+NO_SOLVER = "none"  # run folder of kinds that run no solver (kernels)
+
+
+def _evaluate_only(case: Case, kind, out: Path) -> RunOutcome:
+    """A kind that measures without simulating: evaluate, gate, write results.nc."""
+    wall0 = time.perf_counter()
+    run_dir = results.new_run_dir(out, case, NO_SOLVER)
+    evaluation = kind.evaluate(case)
+    gate_results = gates_mod.evaluate(case["gates"], evaluation.metrics)
+    cost = {"wall_time_s": time.perf_counter() - wall0}
+    ds = results.dataset(case, NO_SOLVER, "-", "completed", evaluation, gate_results, cost, np.empty(0))
+    path = results.write_atomic(ds, run_dir / "results.nc")
+    return RunOutcome(case, NO_SOLVER, "completed", evaluation, gate_results, cost, run_dir, path)

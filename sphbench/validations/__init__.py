@@ -6,7 +6,9 @@
 - ``build_scene(case) -> Scene``;
 - ``Observer(case, scene)`` with ``observe(frame)`` and ``result() -> Evaluation``.
 
-A validation never knows which solver ran.
+A kind with ``SIMULATES = False`` (``kernels``) instead has ``SCHEMA`` (its whole case
+schema) and ``evaluate(case) -> Evaluation``, and runs no solver. A validation never knows
+which solver ran.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from __future__ import annotations
 import importlib
 from types import ModuleType
 
-KINDS = ("hydrostatic", "dam_break")
+KINDS = ("hydrostatic", "dam_break", "kernels")
 
 
 def get_kind(kind: str) -> ModuleType:
