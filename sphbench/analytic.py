@@ -8,3 +8,26 @@ import numpy as np
 def hydrostatic_pressure(y, rho0: float, g: float, height: float) -> np.ndarray:
     """p = rho0 g (H - y) in a fluid at rest with free surface at y = H (Adami et al. 2012, sec. 6)."""
     return rho0 * g * (height - np.asarray(y, dtype=float))
+
+
+def poiseuille_peak(F: float, nu: float, L: float) -> float:
+    """Steady centre-line velocity v0 = F L^2 / (8 nu) of plane Poiseuille flow."""
+    return F * L * L / (8.0 * nu)
+
+
+def poiseuille_velocity(y, t: float, F: float, nu: float, L: float, rtol: float = 1e-12) -> np.ndarray:
+    """Start-up plane Poiseuille flow between plates at y = 0 and L driven from rest by a body
+    force F (Morris, Fox & Zhu 1997; dossier 3):
+    u = F/(2 nu) y (L - y) - sum_n 4 F L^2/(nu pi^3 (2n+1)^3) sin((2n+1) pi y/L) exp(-(2n+1)^2 pi^2 nu t/L^2),
+    summed until the next term's amplitude is below ``rtol`` of the peak v0."""
+    y = np.asarray(y, dtype=float)
+    u = F / (2.0 * nu) * y * (L - y)
+    v0 = poiseuille_peak(F, nu, L)
+    n = 0
+    while True:
+        k = 2 * n + 1
+        amp = 4.0 * F * L * L / (nu * np.pi**3 * k**3) * np.exp(-(k * np.pi) ** 2 * nu * t / (L * L))
+        if amp < rtol * v0:
+            return u
+        u = u - amp * np.sin(k * np.pi * y / L)
+        n += 1

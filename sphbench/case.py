@@ -133,8 +133,9 @@ EOS_SCHEMA = {
     "clamp_negative": Field(boolean, True, "clamp negative pressure to 0 (free-surface deficiency)"),
 }
 VISCOSITY_SCHEMA = {
-    "kind": Field(choice("none", "seed", "artificial"), doc="seed eqs. 15-16, or Monaghan 1992"),
-    "nu": Field(number(0), None, "kinematic viscosity, m^2/s (seed)"),
+    "kind": Field(choice("none", "seed", "artificial", "morris"),
+                  doc="seed eqs. 15-16, Monaghan 1992 artificial, or Morris et al. 1997 laminar"),
+    "nu": Field(number(0), None, "kinematic viscosity, m^2/s (seed, morris)"),
     "alpha": Field(number(0), None, "artificial-viscosity coefficient (artificial)"),
 }
 BOUNDARY_SCHEMA = {
@@ -143,7 +144,8 @@ BOUNDARY_SCHEMA = {
                       "wall_particles: fixed layers, Adami et al. 2012 (no-slip)"),
     "stiffness": Field(positive(), None, "k_s per unit mass, 1/s^2 (penalty; default (c0/dx)^2)"),
     "slip": Field(choice("no_slip", "free_slip"), "no_slip",
-                  "wall_particles: no_slip mirrors the fluid velocity in viscous terms, free_slip drops them"),
+                  "wall_particles: no_slip mirrors the fluid velocity in viscous terms; free_slip drops "
+                  "physical viscosity at walls and keeps artificial viscosity wall-normal only"),
 }
 KERNELS_SCHEMA = {
     "density": Field(choice("poly6", "spiky", "cubic", "wendland_c2"), "poly6"),
@@ -163,6 +165,7 @@ COMMON_SCHEMA: dict[str, Any] = {
     "physics": {
         "gravity": Field(vector(), None, "m/s^2"),
         "gravity_ramp": Field(number(0), 0.0, "s; gravity ramped smoothly from 0 (Adami et al. 2012)"),
+        "body_force": Field(vector(), None, "constant body acceleration besides gravity, m/s^2"),
         "eos": EOS_SCHEMA,
         "viscosity": VISCOSITY_SCHEMA,
         "boundary": BOUNDARY_SCHEMA,
@@ -173,7 +176,9 @@ COMMON_SCHEMA: dict[str, Any] = {
     "time": {
         "end": Field(positive(), doc="s"),
         "cfl": Field(positive(), 0.25, "Courant number on the particle spacing"),
-        "outputs": Field(output_times, 20, "count of evenly spaced outputs, or their times (s)"),
+        "outputs": Field(output_times, 20, "count of evenly spaced outputs (VTK frames), or their times (s)"),
+        "samples": Field(number(0, integer=True), 0,
+                         "count of evenly spaced times the validation observes (0: at the outputs only)"),
     },
     "solver": Field(lambda v: _table(v), {}, "solver-specific options, passed through"),
 }
@@ -273,6 +278,18 @@ def apply_override(raw: dict, key: str, value: Any) -> None:
     node[parts[-1]] = value
 
 
+def accepts(name: str, key: str) -> bool:
+    """Whether case ``name``'s kind has the top-level table or key of dotted ``key``."""
+    from .validations import get_kind
+
+    kind = get_kind(tomllib.loads(case_path(name).read_text()).get("kind", ""))
+    parts = key.split(".")
+    if parts[0] == "gates":  # a gate on a metric this kind defines (or a baseline gate)
+        return len(parts) > 1 and (parts[1] == "baseline" or parts[1] in kind.METRICS)
+    schema = getattr(kind, "SCHEMA", None) or dict(COMMON_SCHEMA, geometry=None)
+    return parts[0] in schema
+
+
 def case_path(name: str) -> Path:
     """A case by name (looked up in cases/ and $SPHBENCH_CASES) or by path to a .toml file."""
     p = Path(name)
@@ -335,10 +352,37 @@ def load(name: str, overrides: list[str] | dict | None = None) -> Case:
     return case
 
 
+COST_METRICS = {"particle_steps_per_s": "particle-steps per second", "wall_time_s": "wall time, s",
+                "stepping_s": "stepping wall time, s"}
+
+
+def relative_bound(v):
+    """'+10%' (may not grow more than 10 %) or '-25%' (may not drop more than 25 %)."""
+    if not (isinstance(v, str) and len(v) > 2 and v[0] in "+-" and v.endswith("%")):
+        raise ValueError(f"expected '+N%' or '-N%', got {v!r}")
+    try:
+        pct = float(v[1:-1])
+    except ValueError:
+        raise ValueError(f"expected '+N%' or '-N%', got {v!r}") from None
+    if pct < 0:
+        raise ValueError(f"the percentage must be >= 0, got {v!r}")
+    return v
+
+
 def _validate_gates(gates, metrics: dict, at) -> dict:
     if not isinstance(gates, dict):
         raise at("gates", "expected a table of metric = { max | min | within }")
     out = {}
+    baseline = gates.pop("baseline", {})
+    if not isinstance(baseline, dict):
+        raise at("gates.baseline", "expected a table of metric = '+N%' | '-N%'")
+    for metric, bound in baseline.items():
+        if metric not in metrics and metric not in COST_METRICS:
+            raise at(f"gates.baseline.{metric}", f"unknown metric (known: {', '.join([*metrics, *COST_METRICS])})")
+        try:
+            out.setdefault("baseline", {})[metric] = relative_bound(bound)
+        except ValueError as e:
+            raise at(f"gates.baseline.{metric}", str(e)) from None
     for metric, bound in gates.items():
         if metric not in metrics:
             raise at(f"gates.{metric}", f"unknown metric (this kind defines: {', '.join(metrics)})")

@@ -1,4 +1,4 @@
-"""Command line: ``sphbench list`` and ``sphbench run``.
+"""Command line: ``sphbench list``, ``run``, ``sweep`` and ``gate`` (exit codes in ``sphbench.ci``).
 
 Exit status of ``run``: 0 the run completed and every gate holds; 1 it completed but a gate
 is breached; 2 bad input (case file, override, solver) or the run failed or went unstable.
@@ -40,7 +40,103 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--out", type=Path, default=Path("reports"), help="results folder (default: reports/)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--threads", type=int, help="compute threads (default: all cores)")
+    sw = sub.add_parser("sweep", help="run the product of listed values; metrics against spacing with fitted order",
+                        description="Run CASE for every combination of the listed values (each stored as usual; "
+                                    "identical runs already in --out are reused), then print each metric against "
+                                    "particle spacing with the least-squares order of convergence. Exit status: "
+                                    "0 all runs completed, 2 a run failed or went unstable, or bad input.")
+    sw.add_argument("case")
+    sw.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=V1,V2,...",
+                    help="values to sweep, parsed as TOML, e.g. resolution.particles_across=10,20,40 (repeatable)")
+    sw.add_argument("--solver", default="reference")
+    sw.add_argument("--out", type=Path, default=Path("reports"))
+    sw.add_argument("--force", action="store_true", help="rerun even where an identical run exists")
+    sw.add_argument("--quiet", action="store_true")
+    gt = sub.add_parser("gate", help="run cases (or read results) and judge their gates, for CI",
+                        description="Run the named cases (default: every case tagged 'ci') and evaluate their "
+                                    "gates, or with --from judge results already on disk. Exit status: 0 every "
+                                    "gate holds, 1 a gate is breached, 2 a run failed or went unstable, "
+                                    "3 nothing to evaluate.")
+    gt.add_argument("cases", nargs="*")
+    gt.add_argument("--tag", help="select cases by tag (default: ci when no case is named)")
+    gt.add_argument("--solver", default="reference")
+    gt.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    gt.add_argument("--out", type=Path, default=Path("reports"), help="where runs are written (default: reports/)")
+    gt.add_argument("--from", dest="from_dir", type=Path, help="judge results in this folder, run nothing")
+    gt.add_argument("--baseline", type=Path, help="results folder holding the baseline runs")
+    gt.add_argument("--junit", type=Path, help="write JUnit XML here")
+    gt.add_argument("--quiet", action="store_true")
     return p
+
+
+def _gate(args, console: Console) -> int:
+    from . import ci
+    from .runner import run_case
+
+    ci.check_names(args.cases)
+    if args.from_dir is not None:
+        paths = ci.collect(args.from_dir, args.cases, args.tag or (None if args.cases else "ci"))
+    else:
+        paths = []
+        for name in ci.select_cases(args.cases, args.tag):
+            keys = [o.partition("=")[0].strip() for o in args.overrides]
+            skipped = [k for k in keys if not case_mod.accepts(name, k)]
+            if skipped:
+                console.print(f"{name}: --set {', '.join(skipped)} does not apply to this kind, ignored", markup=False)
+            case = case_mod.load(name, [o for o, k in zip(args.overrides, keys) if k not in skipped])
+            outcome = run_case(case, args.solver, args.out, console=console, progress=not args.quiet)
+            if not outcome.completed:
+                console.print(f"{name}: {outcome.status}", markup=False)
+            paths.append(outcome.results_path)
+    verdicts = [ci.verdict(p, args.baseline) for p in paths]
+    for v in verdicts:
+        if not v.completed:
+            console.print(f"{v.case:<16} {'(run)':<30} {v.status}  ERROR", markup=False)
+        for g in v.gates:
+            console.print(f"{v.case:<16} {g.metric:<30} {g.value:>11.4g}  {g.bound:<34} "
+                          f"{'PASS' if g.passed else 'FAIL'}  margin {g.margin:+.1%}", markup=False)
+        for note in v.notes:
+            console.print(f"{v.case:<16} {note}", markup=False)
+    n = sum(len(v.gates) for v in verdicts)
+    failed = sum(not g.passed for v in verdicts for g in v.gates)
+    broken = sum(not v.completed for v in verdicts)
+    console.print(f"total: {n - failed} passed, {failed} failed, {broken} runs failed or unstable, "
+                  f"{len(verdicts)} results", markup=False)
+    if args.junit:
+        ci.junit(verdicts, args.junit)
+        console.print(f"junit: {args.junit}")
+    code = ci.exit_status(verdicts)
+    if code == ci.EXIT_NOTHING:
+        console.print("nothing to evaluate: no matching cases or results", markup=False)
+    return code
+
+
+def _sweep(args, console: Console) -> int:
+    from .sweep import orders, run_sweep
+
+    if not args.sets:
+        raise CaseError("sweep needs at least one --set KEY=V1,V2,...")
+    runs = run_sweep(args.case, args.sets, args.solver, args.out, args.force, console, not args.quiet)
+    spacings = sorted({r.spacing for r in runs if r.spacing == r.spacing}, reverse=True)
+    fits = {(tuple(o.items()), m): order for o, m, order in orders(runs)}
+
+    def others(r):
+        return tuple((k, str(v)) for k, v in r.overrides.items() if k != "resolution.particles_across")
+
+    for metric in sorted({m for r in runs for m in r.metrics}):
+        table = Table("settings", *[f"dx={s:.3g}" for s in spacings], "order", title=f"{args.case}: {metric}")
+        for key in dict.fromkeys(others(r) for r in runs):
+            by_dx = {r.spacing: r.metrics.get(metric) for r in runs if others(r) == key}
+            cells = [f"{by_dx[s]:.3g}" if by_dx.get(s) is not None else "-" for s in spacings]
+            order = fits.get((tuple((k, v) for k, v in key), metric), float("nan"))
+            table.add_row(", ".join(f"{k.split('.')[-1]}={v}" for k, v in key) or "-", *cells, f"{order:.2f}")
+        console.print(table)
+    cost = Table("settings", "dx (m)", "wall s", "run", title="runs")
+    for r in runs:
+        cost.add_row(", ".join(f"{k.split('.')[-1]}={v}" for k, v in r.overrides.items()), f"{r.spacing:.3g}",
+                     f"{r.wall_time_s:.1f}", "reused" if r.reused else (r.status if r.status != "completed" else "ran"))
+    console.print(cost)
+    return EXIT_OK if all(r.status == "completed" for r in runs) else EXIT_ERROR
 
 
 def _list(what: str, console: Console) -> int:
@@ -120,6 +216,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.verb == "list":
             return _list(args.what, console)
+        if args.verb == "sweep":
+            return _sweep(args, console)
+        if args.verb == "gate":
+            return _gate(args, console)
         return _run(args, console)
     except (CaseError, SolverError) as e:
         err.print(f"error: {e}", markup=False, highlight=False, soft_wrap=True)

@@ -24,9 +24,12 @@ def _rel(x: float, ref: float) -> float:
 
 
 def evaluate(gates: dict, metrics: dict[str, float]) -> list[GateResult]:
-    """One result per gate; a missing or non-finite metric fails its gate."""
+    """One result per absolute gate (``baseline`` is skipped: see ``evaluate_relative``);
+    a missing or non-finite metric fails its gate."""
     out = []
     for metric, spec in gates.items():
+        if metric == "baseline":
+            continue
         value = float(metrics.get(metric, math.nan))
         (kind, b), = spec.items()
         if kind == "max":
@@ -39,4 +42,21 @@ def evaluate(gates: dict, metrics: dict[str, float]) -> list[GateResult]:
             margin = min(value - lo, hi - value) / (abs(hi - lo) or 1.0)
         passed = math.isfinite(value) and margin >= 0
         out.append(GateResult(metric, value, bound, passed, margin if math.isfinite(margin) else -math.inf))
+    return out
+
+
+def evaluate_relative(spec: dict[str, str], values: dict[str, float], base: dict[str, float]) -> list[GateResult]:
+    """Gates against a baseline run: '+N%' may not grow more than N %, '-N%' may not drop more."""
+    out = []
+    for metric, rule in spec.items():
+        value, ref = float(values.get(metric, math.nan)), float(base.get(metric, math.nan))
+        pct = float(rule[1:-1]) / 100.0
+        if rule[0] == "+":
+            b = ref * (1 + pct)
+            bound, margin = f"<= {b:.4g} (baseline {ref:.4g} {rule})", _rel(b - value, b)
+        else:
+            b = ref * (1 - pct)
+            bound, margin = f">= {b:.4g} (baseline {ref:.4g} {rule})", _rel(value - b, b)
+        passed = math.isfinite(value) and math.isfinite(ref) and margin >= 0
+        out.append(GateResult(f"{metric} vs baseline", value, bound, passed, margin if math.isfinite(margin) else -math.inf))
     return out

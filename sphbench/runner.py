@@ -1,8 +1,8 @@
 """Run one case on one solver: build the scene, step to every output, observe, write results.
 
 The run is advanced in chunks sized to take about a quarter second of wall time each, so
-the progress bar moves and a blow-up is seen promptly; a non-finite frame (or a solver
-that raises ``SolverBlewUp``) ends the run as
+the progress bar moves and a blow-up is seen promptly; a frame the ``watchdog`` rejects (or
+a solver that raises ``SolverBlewUp``) ends the run as
 ``unstable: <reason> at t = <time>``, with everything observed so far still written.
 """
 
@@ -43,8 +43,20 @@ class RunOutcome:
         return self.status == "completed"
 
 
-def _nonfinite(frame) -> bool:
-    return not all(np.all(np.isfinite(a)) for a in (frame.positions, frame.velocities, frame.density, frame.pressure))
+DENSITY_RATIO = (0.5, 2.0)  # rho/rho0 outside this is no longer weakly compressible flow
+
+
+def watchdog(frame, scene) -> str | None:
+    """Why ``frame`` is unusable, or None: non-finite values, particles beyond a wall by
+    more than one support radius, or density ratio outside DENSITY_RATIO."""
+    if not all(np.all(np.isfinite(a)) for a in (frame.positions, frame.velocities, frame.density, frame.pressure)):
+        return "non-finite values"
+    if np.any(scene.container.phi(frame.positions) < -scene.support_radius):
+        return "particles left the domain"
+    ratio = frame.density / scene.physics.eos.rho0
+    if ratio.min() < DENSITY_RATIO[0] or ratio.max() > DENSITY_RATIO[1]:
+        return f"density ratio {ratio.min():.3g}..{ratio.max():.3g} outside [{DENSITY_RATIO[0]}, {DENSITY_RATIO[1]}]"
+    return None
 
 
 class _Progress:
@@ -96,8 +108,9 @@ def run_case(case: Case, solver_name: str = "reference", out: Path = Path("repor
         observer.observe(frame)
         series.write(frame)
         t = 0.0
-        chunk = scene.output_times[0] / 4
-        for t_out in scene.output_times:
+        times, is_output = scene.observation_times()
+        chunk = times[0] / 4
+        for t_out, write in zip(times, is_output):
             while t < t_out:
                 target = min(t_out, t + chunk)
                 if t_out - target < 1e-9 * t_out:
@@ -106,13 +119,15 @@ def run_case(case: Case, solver_name: str = "reference", out: Path = Path("repor
                 frame = solver.advance(target)
                 elapsed = time.perf_counter() - tic
                 t = target
-                if _nonfinite(frame):
-                    raise SolverBlewUp("non-finite values", frame.time)
+                reason = watchdog(frame, scene)
+                if reason:
+                    raise SolverBlewUp(reason, frame.time)
                 chunk *= min(2.0, max(0.5, _CHUNK_WALL / max(elapsed, 1e-6)))
                 st = solver.stats()
                 bar.update(t, st.steps, n * st.steps / max(st.stepping_s, 1e-9))
             observer.observe(frame)
-            series.write(frame)
+            if write:
+                series.write(frame)
     except SolverBlewUp as e:
         status = f"unstable: {e}"
     except SolverError as e:
@@ -128,6 +143,7 @@ def run_case(case: Case, solver_name: str = "reference", out: Path = Path("repor
         "stepping_s": st.stepping_s,
         "steps": st.steps,
         "n_particles": n,
+        "spacing_m": scene.spacing,
         "particle_steps_per_s": n * st.steps / st.stepping_s if st.stepping_s > 0 else math.nan,
         "simulated_s": float(observer.times[-1]) if observer.times else 0.0,
         "threads": st.threads,

@@ -24,7 +24,7 @@ class EOS:
 
 @dataclass(frozen=True)
 class Viscosity:
-    kind: str  # "seed" (eqs. 15-16) or "artificial" (Monaghan 1992)
+    kind: str  # "seed" (eqs. 15-16), "artificial" (Monaghan 1992) or "morris" (Morris et al. 1997)
     nu: float | None = None
     alpha: float | None = None
 
@@ -42,6 +42,7 @@ class Physics:
     boundary: Boundary
     gravity: np.ndarray | None = None
     gravity_ramp: float = 0.0
+    body_force: np.ndarray | None = None
     viscosity: Viscosity | None = None
     pressure_gradient: str = "symmetric"
     kernels: dict = field(default_factory=lambda: {"density": "poly6", "pressure": "spiky",
@@ -61,7 +62,13 @@ class Scene:
     physics: Physics
     end_time: float
     cfl: float
-    output_times: np.ndarray
+    output_times: np.ndarray  # frames written (VTK); also observed
+    sample_times: np.ndarray = field(default_factory=lambda: np.empty(0))  # observed only
+
+    def observation_times(self) -> tuple[np.ndarray, np.ndarray]:
+        """All times a validation observes, and which of them are outputs."""
+        times = np.union1d(self.output_times, self.sample_times)
+        return times, np.isin(times, self.output_times)
 
     @property
     def n_particles(self) -> int:
@@ -82,6 +89,8 @@ class Scene:
             req["periodic"] = True
         if p.gravity_ramp > 0:
             req["gravity_ramp"] = True
+        if p.body_force is not None:
+            req["body_force"] = True
         return req
 
 

@@ -59,3 +59,11 @@ def test_very_short_dam_break_completes(tmp_path):
     Z = out.evaluation.series["front_Z"]
     assert Z[0] == pytest.approx(1 - 0.5 / 10) and np.all(np.diff(Z) >= -0.05) and Z[-1] > 1.3
     assert np.isfinite(out.evaluation.metrics["front_rel_error_ko"])
+
+
+def test_3d_dam_break_runs(tmp_path):
+    c = case_mod.load("dam_break", ["dimension=3", "resolution.particles_across=6", "resolution.support_ratio=2.5",
+                                    "time.end=0.07", "time.outputs=7"])
+    out = run_case(c, "reference", tmp_path, progress=False)
+    assert out.completed and out.evaluation.series["front_Z"][-1] > 1.3
+    assert np.isfinite(out.evaluation.metrics["front_rel_error_mm_a225"])

@@ -37,6 +37,7 @@ class Capabilities:
     pressure_gradient: frozenset = frozenset()
     periodic: bool = False
     gravity_ramp: bool = False
+    body_force: bool = False
 
     def missing(self, requirements: dict[str, object]) -> list[str]:
         """Sentences naming each requirement this solver cannot meet (empty: it can run)."""
@@ -57,7 +58,7 @@ class Capabilities:
             vals = getattr(self, key)
             if vals:
                 parts.append(f"{key.replace('_', ' ')}: {', '.join(sorted(vals))}")
-        flags = [k.replace("_", " ") for k in ("periodic", "gravity_ramp") if getattr(self, k)]
+        flags = [k.replace("_", " ") for k in ("periodic", "gravity_ramp", "body_force") if getattr(self, k)]
         if flags:
             parts.append(", ".join(flags))
         return "; ".join(parts)

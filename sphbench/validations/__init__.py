@@ -16,7 +16,7 @@ from __future__ import annotations
 import importlib
 from types import ModuleType
 
-KINDS = ("hydrostatic", "dam_break", "kernels")
+KINDS = ("hydrostatic", "dam_break", "dam_break_wall", "kernels", "poiseuille")
 
 
 def get_kind(kind: str) -> ModuleType:

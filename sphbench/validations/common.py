@@ -28,9 +28,9 @@ def check_physics(case: Case) -> None:
     visc = case["physics.viscosity"]
     if visc["kind"] == "artificial" and visc["alpha"] is None:
         raise case.error("physics.viscosity.alpha", "required when kind = 'artificial'")
-    if visc["kind"] == "seed" and visc["nu"] is None:
-        raise case.error("physics.viscosity.nu", "required when kind = 'seed'")
-    for key in ("gravity",):
+    if visc["kind"] in ("seed", "morris") and visc["nu"] is None:
+        raise case.error("physics.viscosity.nu", f"required when kind = {visc['kind']!r}")
+    for key in ("gravity", "body_force"):
         v = case[f"physics.{key}"]
         if v is not None and len(v) == 3 and case["dimension"] == 2:
             raise case.error(f"physics.{key}", "has 3 components for a 2D case")
@@ -61,7 +61,7 @@ def block_in_box_scene(case: Case, fluid_hi: np.ndarray, dx: float) -> Scene:
         positions=pos, velocities=np.zeros_like(pos), mass=phys.eos.rho0 * dx**d,
         container=BoxContainer(np.zeros(d), tank_extent(case), np.ones(d, dtype=bool)),
         period=np.zeros(d), physics=phys, end_time=case["time.end"], cfl=case["time.cfl"],
-        output_times=output_times(case),
+        output_times=output_times(case), sample_times=sample_times(case),
     )
 
 
@@ -74,10 +74,17 @@ def physics(case: Case) -> Physics:
         boundary=Boundary(**p["boundary"]),
         gravity=None if p["gravity"] is None else as_vector(p["gravity"], d, "physics.gravity"),
         gravity_ramp=p["gravity_ramp"],
+        body_force=None if p["body_force"] is None else as_vector(p["body_force"], d, "physics.body_force"),
         viscosity=None if visc["kind"] == "none" else Viscosity(**visc),
         pressure_gradient=p["pressure_gradient"],
         kernels=dict(p["kernels"]),
     )
+
+
+def sample_times(case: Case) -> np.ndarray:
+    """Extra observation times: ``time.samples`` evenly spaced up to time.end (none if 0)."""
+    n = case["time.samples"]
+    return np.linspace(0.0, case["time.end"], n + 1)[1:] if n else np.empty(0)
 
 
 def output_times(case: Case) -> np.ndarray:

@@ -13,8 +13,17 @@ The seed's eq. 15 sign (-mu lap u) would amplify them; the test
 Wall particles (boundary kind ``wall_particles``) follow Adami, Hu & Adams (2012): fixed
 particles that take part in the density sum, whose pressure is extrapolated from the fluid
 (their eq. 27, static wall) and whose velocity in viscous terms is the mirrored fluid
-velocity (their eqs. 22-23), which gives no-slip. The penalty force (seed eq. 17) cannot
-give no-slip: it only pushes along the wall normal.
+velocity (their eqs. 22-23), which gives no-slip. ``slip`` chooses, for every viscosity
+kind: ``no_slip`` uses that mirrored velocity in all viscous terms; ``free_slip`` drops the
+physical viscosity (seed, Morris) at walls and lets the artificial viscosity see only the
+particle's approach along the nearest wall's normal (from the SDF), against a static wall.
+Free slip is the right model where the real boundary layer is far thinner than a particle
+(water dam breaks: ~0.4 mm against 57 mm columns); there the artificial viscosity (a
+numerical stabiliser, alpha h c0 / 8 ~ 1e-2 m^2/s, 1e4 x water) must not become wall
+friction: through the no-slip mirror it slowed the Buchner dam-break front by 35 % at 30
+particles across H. A fluid at rest needs the no-slip damping: with free slip the resting
+column of the hydrostatic case is unstable along its walls (pressure error 0.30). The
+penalty force (seed eq. 17) cannot give no-slip: it only pushes along the wall normal.
 
 The state arrays (fluid and wall particles together) are kept in neighbour-search (bucket)
 order; ``ids`` maps back to the scene's order (fluid first, then walls).
@@ -35,10 +44,10 @@ from ...sdf import box_container_sdf
 H, DX, MASS, RHO0, C0, GAMMA, NU, ALPHA, KS, RP, RAMP, CFL = range(12)
 N_FLOAT = 12
 # integer parameters
-K_DENS, K_PRES, K_VISC, EOS_KIND, VISC_KIND, PGRAD, CLAMP, HAS_GRAVITY, PENALTY, NO_SLIP = range(10)
-N_INT = 10
+K_DENS, K_PRES, K_VISC, EOS_KIND, VISC_KIND, PGRAD, CLAMP, HAS_GRAVITY, PENALTY, NO_SLIP, HAS_BODY = range(11)
+N_INT = 11
 EOS_TAIT, EOS_LINEAR = 0, 1
-VISC_NONE, VISC_SEED, VISC_ARTIFICIAL = 0, 1, 2
+VISC_NONE, VISC_SEED, VISC_ARTIFICIAL, VISC_MORRIS = 0, 1, 2, 3
 PGRAD_SYMMETRIC, PGRAD_SEED = 0, 1
 # time-step limiters, counted per step
 LIM_ACOUSTIC, LIM_FORCE, LIM_VISCOUS, LIM_OUTPUT = range(4)
@@ -139,15 +148,19 @@ def gravity_factor(t, ramp):
 
 
 @njit(cache=True, parallel=True)
-def force_pass(t, x, v, vb, wall, rho, p, nbr, count, period, fp, ip, gravity, lo, hi, walled, a):
-    """Acceleration of every particle: gravity (seed eq. 10), pressure (eqs. 13-14, or the
-    symmetric form of Monaghan 1992), viscosity (seed eqs. 15-16 with the viscosity
-    kernel Laplacian eq. 9, or Monaghan 1992 artificial viscosity) and the wall penalty (eq. 17)."""
+def force_pass(t, x, v, vb, wall, rho, p, nbr, count, period, fp, ip, gravity, body, lo, hi, walled, a):
+    """Acceleration of every particle: gravity (seed eq. 10) and a constant body force,
+    pressure (eqs. 13-14, or the symmetric form of Monaghan 1992), viscosity (seed eqs. 15-16
+    with the viscosity-kernel Laplacian eq. 9, Monaghan 1992 artificial viscosity, or
+    Morris et al. 1997 eq. 8) and the wall penalty (eq. 17)."""
     n, dim = x.shape
     h, m, c0, nu, alpha = fp[H], fp[MASS], fp[C0], fp[NU], fp[ALPHA]
     kp, kv = ip[K_PRES], ip[K_VISC]
     gfac = gravity_factor(t, fp[RAMP])
-    eps = 0.01 * h * h
+    # eta^2 = 0.01 h_s^2 of Monaghan 1992 and Morris et al. 1997, whose h_s is the smoothing
+    # length, half our support radius h: 0.01 h^2 would bias the Morris Laplacian 5% low
+    # (Wendland C2, h/dx = 3; measured on the lattice of the kernels case)
+    eps = 0.0025 * h * h
     for i in prange(n):
         a0 = a1 = a2 = 0.0
         if wall[i]:
@@ -159,7 +172,15 @@ def force_pass(t, x, v, vb, wall, rho, p, nbr, count, period, fp, ip, gravity, l
             a1 = gfac * gravity[1]
             if dim == 3:
                 a2 = gfac * gravity[2]
+        if ip[HAS_BODY]:
+            a0 += body[0]
+            a1 += body[1]
+            if dim == 3:
+                a2 += body[2]
         pi_r2 = p[i] / (rho[i] * rho[i])
+        phi, w_axis, sign = box_container_sdf(x[i], lo, hi, walled)
+        if w_axis < 0:
+            w_axis = 1  # no wall at all (fully periodic): never used, wall[j] is never true
         for c in range(count[i]):
             j = nbr[i, c]
             x0 = min_image(x[i, 0] - x[j, 0], period[0])
@@ -178,12 +199,20 @@ def force_pass(t, x, v, vb, wall, rho, p, nbr, count, period, fp, ip, gravity, l
             else:  # seed eqs. 13-14: a_i = -(1/rho_i) sum_j (m_j/rho_j) p_j grad W_ij
                 coef = -m * p[j] / (rho[j] * rho[i])
             visc = ip[VISC_KIND]
-            if wall[j] and not ip[NO_SLIP]:
-                visc = VISC_NONE  # free slip: walls exert no viscous stress (Adami et al. 2012)
             vdotx = v0 * x0 + v1 * x1 + v2 * x2
+            if wall[j] and not ip[NO_SLIP]:  # free slip (module doc)
+                if visc == VISC_ARTIFICIAL:  # wall-normal approach of i only, against a static wall
+                    vdotx = v[i, w_axis] * (x0 if w_axis == 0 else (x1 if w_axis == 1 else x2))
+                else:
+                    visc = VISC_NONE
             if visc == VISC_ARTIFICIAL and vdotx < 0.0:  # Monaghan 1992 artificial viscosity (beta = 0)
                 mu = h * vdotx / (r2 + eps)
                 coef += m * alpha * c0 * mu / (0.5 * (rho[i] + rho[j]))
+            if visc == VISC_MORRIS:  # Morris et al. 1997 eq. 8, mu = rho nu: (mu_i + mu_j)/(rho_i rho_j) = nu (1/rho_i + 1/rho_j)
+                mc = m * nu * (1.0 / rho[i] + 1.0 / rho[j]) * r * dw_r * r / (r2 + eps)
+                a0 += mc * v0
+                a1 += mc * v1
+                a2 += mc * v2
             coef *= dw_r
             a0 += coef * x0
             a1 += coef * x1
@@ -193,12 +222,11 @@ def force_pass(t, x, v, vb, wall, rho, p, nbr, count, period, fp, ip, gravity, l
                 a0 -= lap * v0
                 a1 -= lap * v1
                 a2 -= lap * v2
-        phi, axis, sign = box_container_sdf(x[i], lo, hi, walled)
         if ip[PENALTY] and phi < fp[RP]:  # seed eq. 17 per unit mass: k_s (r_i - phi) grad(phi)
             pen = fp[KS] * (fp[RP] - phi) * sign
-            if axis == 0:
+            if w_axis == 0:
                 a0 += pen
-            elif axis == 1:
+            elif w_axis == 1:
                 a1 += pen
             else:
                 a2 += pen
@@ -244,7 +272,7 @@ def time_step(vmax, amax, fp, ip):
         dtf = cfl * math.sqrt(dx / amax)
         if dtf < dt:
             dt, lim = dtf, LIM_FORCE
-    if ip[VISC_KIND] == VISC_SEED and fp[NU] > 0.0:
+    if (ip[VISC_KIND] == VISC_SEED or ip[VISC_KIND] == VISC_MORRIS) and fp[NU] > 0.0:
         dtv = 0.5 * cfl * dx * dx / fp[NU]
         if dtv < dt:
             dt, lim = dtv, LIM_VISCOUS
@@ -302,7 +330,7 @@ def max_displacement(x, x_ref, period):
 
 
 @njit(cache=True)
-def advance_to(t, t_end, max_steps, x, v, vb, a, wall, rho, p, ids, fp, ip, gravity, lo, hi,
+def advance_to(t, t_end, max_steps, x, v, vb, a, wall, rho, p, ids, fp, ip, gravity, body, lo, hi,
                walled, period, origin, edge, ncell, mask, maxnb, dt_log, limiter_counts):
     """Symplectic Euler steps (v += a dt; x += v dt) until t_end or max_steps.
 
@@ -316,7 +344,7 @@ def advance_to(t, t_end, max_steps, x, v, vb, a, wall, rho, p, ids, fp, ip, grav
     x_ref = x.copy()
     while steps < max_steps and t < t_end:
         update_fields(t, x, v, vb, wall, rho, p, nbr, count, fp, ip, gravity, period)
-        force_pass(t, x, v, vb, wall, rho, p, nbr, count, period, fp, ip, gravity, lo, hi, walled, a)
+        force_pass(t, x, v, vb, wall, rho, p, nbr, count, period, fp, ip, gravity, body, lo, hi, walled, a)
         vmax = _max_norm(v)
         amax = _max_norm(a)
         if not (math.isfinite(vmax) and math.isfinite(amax)):

@@ -28,10 +28,11 @@ class ReferenceSolver:
         dimension=frozenset({2, 3}),
         eos=frozenset({"tait", "linear"}),
         boundary=frozenset({"penalty", "wall_particles"}),
-        viscosity=frozenset({"seed", "artificial"}),
+        viscosity=frozenset({"seed", "artificial", "morris"}),
         pressure_gradient=frozenset({"symmetric", "seed"}),
         periodic=True,
         gravity_ramp=True,
+        body_force=True,
     )
 
     def __init__(self, options: dict | None = None):
@@ -67,12 +68,16 @@ class ReferenceSolver:
         ip[ph.VISC_KIND] = ph.VISC_NONE
         if visc is not None and visc.kind == "seed":
             ip[ph.VISC_KIND], fp[ph.NU] = ph.VISC_SEED, visc.nu
+        elif visc is not None and visc.kind == "morris":
+            ip[ph.VISC_KIND], fp[ph.NU] = ph.VISC_MORRIS, visc.nu
         elif visc is not None and visc.kind == "artificial":
             ip[ph.VISC_KIND], fp[ph.ALPHA] = ph.VISC_ARTIFICIAL, visc.alpha
         ip[ph.HAS_GRAVITY] = int(p.gravity is not None)
         ip[ph.PENALTY] = int(p.boundary.kind == "penalty")
         ip[ph.NO_SLIP] = int(p.boundary.slip == "no_slip")
         self.gravity = np.zeros(d) if p.gravity is None else np.asarray(p.gravity, float)
+        ip[ph.HAS_BODY] = int(p.body_force is not None)
+        self.body = np.zeros(d) if p.body_force is None else np.asarray(p.body_force, float)
         box = scene.container
         self.lo, self.hi, self.walled = box.lo.astype(float), box.hi.astype(float), box.walled.astype(np.bool_)
         self.period = np.asarray(scene.period, float)
@@ -103,7 +108,7 @@ class ReferenceSolver:
         self._stats.compile_s = time.perf_counter() - tic
 
     def _args(self, x, v, vb, a, wall, rho, p, ids, lim):
-        return (x, v, vb, a, wall, rho, p, ids, self.fp, self.ip, self.gravity, self.lo, self.hi,
+        return (x, v, vb, a, wall, rho, p, ids, self.fp, self.ip, self.gravity, self.body, self.lo, self.hi,
                 self.walled, self.period, self.origin, self.edge, self.ncell, self.mask,
                 self.maxnb, self._dt_buf, lim)
 

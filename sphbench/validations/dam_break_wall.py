@@ -1,0 +1,136 @@
+"""Dam break against a wall: pressure on the far wall against Buchner (2002).
+
+Geometry of Colagrossi & Landrini (2003) / Buchner: a column ``geometry.column = [2H, H]``
+at the left end of a closed tank ``geometry.tank = [5.366H, 3H]``; ``particles_across``
+counts particles over the column height H. Nondimensional: T = t sqrt(g / H) and
+p* = p / (rho0 g H) (dossier 1c: sqrt(g/H), not the sqrt(2g/H) of one docstring).
+
+Sensor: the point on the far wall (x = tank length) at height ``geometry.sensor_height``
+(0.2H by default, as PySPH and SPHinXsys place it), centred in z in 3D. Its pressure is
+the Shepard-normalised kernel interpolation of the fluid particles' pressure,
+p_s = sum_j V_j p_j W(|x_s - x_j|) / sum_j V_j W(|x_s - x_j|) with V_j = m / rho_j, the
+Wendland C2 kernel and the scene's support radius h (whatever kernel the solver used);
+p_s = 0 when no particle is within h (a dry sensor).
+
+Filter: a centred moving average over a window of 0.1 in T (``FILTER_WINDOW``), applied to
+the sampled p*; the case samples every 0.02 in T or finer.
+
+Metrics: ``impact_time`` = first T at which filtered p* > 0.1; ``sensor_mae`` = mean of
+|p*_sim - p*_exp| over Buchner's points with 2.6 <= T <= 6.0, p*_sim interpolated linearly
+from the filtered samples; ``first_peak`` = largest filtered p* for T < 4.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from .. import case as case_mod, kernels, refdata
+from ..case import Case, Field
+from ..scene import Scene
+from . import common
+
+GEOMETRY_SCHEMA = {
+    "column": Field(case_mod.vector((2,), positive_entries=True), doc="[length 2H, height H] of the column, m"),
+    "tank": Field(case_mod.vector(positive_entries=True), doc="tank extent [x, y] or [x, y, z], m"),
+    "sensor_height": Field(case_mod.positive(), doc="height of the sensor on the far wall, m"),
+    "depth": Field(case_mod.positive(), 0.15, "z extent of tank and column in 3D when tank has 2 entries, m"),
+}
+DATA_SET = "buchner_2002_pysph"
+MAE_WINDOW = (2.6, 6.0)
+FILTER_WINDOW = 0.1
+IMPACT_LEVEL = 0.1
+METRICS = {
+    "impact_time": ("1", "first t sqrt(g/H) with filtered p/(rho0 g H) > 0.1"),
+    "sensor_mae": ("1", "mean |p* - p*_exp| against Buchner, 2.6 <= t sqrt(g/H) <= 6"),
+    "first_peak": ("1", "largest filtered p/(rho0 g H) before t sqrt(g/H) = 4"),
+}
+
+
+def check_case(case: Case) -> None:
+    common.check_physics(case)
+    common.check_vertical_gravity(case, "a dam break")
+    (length, height), tank = case["geometry.column"], case["geometry.tank"]
+    if length > tank[0] or height > tank[1]:
+        raise case.error("geometry.column", f"the column {length:g} x {height:g} m does not fit in the tank")
+    if case["geometry.sensor_height"] >= tank[1]:
+        raise case.error("geometry.sensor_height", "the sensor is above the tank")
+
+
+def build_scene(case: Case) -> Scene:
+    length, height = case["geometry.column"]
+    hi = [length, height] + ([common.tank_extent(case)[2]] if case["dimension"] == 3 else [])
+    return common.block_in_box_scene(case, np.array(hi), height / case["resolution.particles_across"])
+
+
+def sensor_pressure(positions, pressure, density, mass: float, point, h: float) -> float:
+    """Shepard-normalised kernel interpolation of pressure at ``point`` (module doc)."""
+    r = np.sqrt(np.sum((positions - point) ** 2, axis=1))
+    near = r < h
+    if not near.any():
+        return 0.0
+    k = kernels.get("wendland_c2", positions.shape[1])
+    w = k.w(r[near], h) * mass / density[near]
+    return float(np.sum(w * pressure[near]) / np.sum(w))
+
+
+def moving_average(T: np.ndarray, values: np.ndarray, window: float = FILTER_WINDOW) -> np.ndarray:
+    """Centred moving average over ``window`` in T (samples need not be evenly spaced)."""
+    out = np.empty_like(values)
+    for k, t in enumerate(T):
+        sel = np.abs(T - t) <= 0.5 * window
+        out[k] = values[sel].mean()
+    return out
+
+
+def wall_metrics(T: np.ndarray, p_star: np.ndarray) -> dict[str, float]:
+    """impact_time, sensor_mae and first_peak of a filtered p*(T) series."""
+    ref = refdata.load(DATA_SET)
+    T_exp, p_exp = ref["t_sqrt_g_over_H"], ref["p_over_rho_g_H"]
+    above = np.nonzero(p_star > IMPACT_LEVEL)[0]
+    use = (T_exp >= MAE_WINDOW[0]) & (T_exp <= MAE_WINDOW[1]) & (T_exp <= T.max())
+    early = T < 4.0
+    return {
+        "impact_time": float(T[above[0]]) if above.size else float("nan"),
+        "sensor_mae": float(np.mean(np.abs(np.interp(T_exp[use], T, p_star) - p_exp[use]))) if use.any() else float("nan"),
+        "first_peak": float(p_star[early].max()) if early.any() else float("nan"),
+    }
+
+
+class Observer:
+    def __init__(self, case: Case, scene: Scene):
+        self.H = case["geometry.column"][1]
+        self.g = -scene.physics.gravity[1]
+        self.rho0 = scene.physics.eos.rho0
+        self.scene = scene
+        box = scene.container
+        point = [box.hi[0], case["geometry.sensor_height"]]
+        if scene.dimension == 3:
+            point.append(0.5 * (box.lo[2] + box.hi[2]))
+        self.point = np.array(point)
+        self.times, self.pressure = [], []
+
+    def observe(self, frame) -> None:
+        self.times.append(frame.time)
+        self.pressure.append(sensor_pressure(frame.positions, frame.pressure, frame.density,
+                                             self.scene.mass, self.point, self.scene.support_radius))
+
+    def result(self) -> common.Evaluation:
+        t = np.array(self.times)
+        p = np.array(self.pressure)
+        T = t * np.sqrt(self.g / self.H)
+        p_star = p / (self.rho0 * self.g * self.H)
+        filtered = moving_average(T, p_star)
+        ref = refdata.load(DATA_SET)
+        prof = xr.Dataset({
+            "buchner_p": ("buchner_T", ref["p_over_rho_g_H"], {"long_name": ref.meta["citation"], "units": "1"}),
+            "buchner_T_values": ("buchner_T", ref["t_sqrt_g_over_H"], {"units": "1"}),
+        })
+        prof.attrs["sensor_point_m"] = ", ".join(f"{c:.6g}" for c in self.point)
+        return common.Evaluation(
+            metrics=wall_metrics(T, filtered), times=t,
+            series={"sensor_pressure": p, "sensor_T": T, "sensor_p_star": p_star, "sensor_p_star_filtered": filtered},
+            profiles=prof,
+            units={**{m: "1" for m in METRICS}, "sensor_pressure": "Pa", "sensor_T": "1",
+                   "sensor_p_star": "1", "sensor_p_star_filtered": "1"},
+        )

@@ -1,0 +1,69 @@
+"""Dam break against a wall: sensor interpolation, filter and metrics on known signals."""
+
+import numpy as np
+import pytest
+
+from sphbench import case as case_mod, refdata
+from sphbench.scene import lattice
+from sphbench.validations import dam_break_wall as dbw
+
+
+def test_sensor_interpolation_is_exact_for_uniform_and_recovers_a_linear_field():
+    dx, h = 0.01, 0.03
+    pos = lattice(np.array([0.0, 0.0]), np.array([0.3, 0.3]), dx)   # wall at x = 0.3
+    rho = np.full(len(pos), 1000.0)
+    m = 1000.0 * dx**2
+    point = np.array([0.3, 0.15])
+    assert dbw.sensor_pressure(pos, np.full(len(pos), 123.0), rho, m, point, h) == pytest.approx(123.0)
+    p = 1000 * 9.81 * (0.3 - pos[:, 1])                         # linear in y: symmetric support in y
+    assert dbw.sensor_pressure(pos, p, rho, m, point, h) == pytest.approx(1000 * 9.81 * 0.15, rel=1e-9)
+    assert dbw.sensor_pressure(pos, p, rho, m, np.array([0.5, 0.15]), h) == 0.0  # dry sensor
+
+
+def test_moving_average_window():
+    T = np.arange(0, 1.0001, 0.01)
+    step = (T >= 0.5).astype(float)
+    f = dbw.moving_average(T, step, window=0.1)
+    assert f[T < 0.44].max() == 0 and f[T > 0.56].min() == 1 and 0 < f[50] < 1
+
+
+def test_metrics_of_the_experiment_itself_and_of_a_late_signal():
+    ref = refdata.load(dbw.DATA_SET)
+    order = np.argsort(ref["t_sqrt_g_over_H"], kind="stable")
+    T, p = ref["t_sqrt_g_over_H"][order], dbw.moving_average(*[a[order] for a in (ref["t_sqrt_g_over_H"], ref["p_over_rho_g_H"])])
+    assert dbw.wall_metrics(T, ref["p_over_rho_g_H"][order])["impact_time"] < 1, "raw pre-impact noise trips 0.1"
+    m = dbw.wall_metrics(T, p)
+    assert m["impact_time"] == pytest.approx(2.5, abs=0.05)      # dossier: 0.1516 at 2.493, 0.258 at 2.512
+    assert m["sensor_mae"] < 0.05                              # the filter's own smoothing of the data
+    assert 0.6 < m["first_peak"] < 0.691                       # raw peak 0.691 at 2.738
+    late = dbw.wall_metrics(T + 0.5, p)
+    assert late["impact_time"] == pytest.approx(m["impact_time"] + 0.5, abs=1e-9)
+    assert late["sensor_mae"] > 0.05
+
+
+@pytest.mark.parametrize("over", [[], ["geometry.column=[2.0, 1.0]", "geometry.tank=[5.366, 3.0]",
+                                       "geometry.sensor_height=0.2"], ["physics.gravity=[0, -1.0]"]])
+def test_observer_is_nondimensional(over):
+    """A sensor reading rho0 g H p*(t sqrt(g/H)) of the experiment scores the same at any H or g."""
+    c = case_mod.load("dam_break_wall", over)
+    scene = dbw.build_scene(c)
+    obs = dbw.Observer(c, scene)
+    H, g = c["geometry.column"][1], -c["physics.gravity"][1]
+    ref = refdata.load(dbw.DATA_SET)
+    order = np.argsort(ref["t_sqrt_g_over_H"], kind="stable")
+    for T in np.arange(0, 7, 0.01):  # the experiment without its pre-impact sensor noise
+        p_star = np.interp(T, ref["t_sqrt_g_over_H"][order], ref["p_over_rho_g_H"][order]) if T > 2.4 else 0.0
+        obs.times.append(T / np.sqrt(g / H))
+        obs.pressure.append(1000 * g * H * p_star)
+    m = obs.result().metrics
+    assert m["impact_time"] == pytest.approx(2.49, abs=0.03) and m["sensor_mae"] < 0.05
+
+
+def test_very_short_wall_run_completes(tmp_path):
+    from sphbench.runner import run_case
+    c = case_mod.load("dam_break_wall", ["resolution.particles_across=8", "time.end=0.3",
+                                         "time.outputs=2", "time.samples=30"])
+    out = run_case(c, "reference", tmp_path, progress=False)
+    assert out.completed and len(out.evaluation.times) == 31
+    assert len(list((out.run_dir / "vtk").glob("frame_*.vtu"))) == 3   # samples are not written as frames
+    assert np.all(out.evaluation.series["sensor_pressure"] == 0)        # the water has not arrived by T = 1.2
