@@ -180,6 +180,13 @@ def _summary(outcome, console: Console) -> None:
         table.add_row(name, f"{value:.4g}", ev.units.get(name, ""), g.bound if g else "", verdict)
     console.print(table)
     c = outcome.cost
+    phys = outcome.case.params.get("physics")
+    if phys:
+        b, k = phys["boundary"], phys["kernels"]
+        console.print(f"scheme: viscosity {phys['viscosity']['kind']}, boundary {b['kind']}"
+                      f"{' (' + b['slip'] + ')' if b['kind'] == 'wall_particles' else ''}, "
+                      f"pressure gradient {phys['pressure_gradient']}, eos {phys['eos']['kind']}, "
+                      f"kernels {k['density']}/{k['pressure']}/{k['viscosity']} (density/pressure/viscosity)")
     if "steps" in c:
         console.print(f"cost: {c['wall_time_s']:.1f} s wall ({c['compile_s']:.1f} s compile, "
                       f"{c['stepping_s']:.1f} s stepping), {int(c['steps'])} steps, {int(c['n_particles'])} particles, "

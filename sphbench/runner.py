@@ -44,17 +44,20 @@ class RunOutcome:
 
 
 DENSITY_RATIO = (0.5, 2.0)  # rho/rho0 outside this is no longer weakly compressible flow
+DILUTE_FRACTION = 0.05     # share of particles below the low ratio that counts as a blow-up
 
 
 def watchdog(frame, scene) -> str | None:
     """Why ``frame`` is unusable, or None: non-finite values, particles beyond a wall by
-    more than one support radius, or density ratio outside DENSITY_RATIO."""
+    more than one support radius, any rho/rho0 above DENSITY_RATIO[1], or more than
+    DILUTE_FRACTION of the particles below DENSITY_RATIO[0]. Single particles may be that
+    dilute legitimately: a lone spray particle's summation density is m W(0), ~0.25 rho0."""
     if not all(np.all(np.isfinite(a)) for a in (frame.positions, frame.velocities, frame.density, frame.pressure)):
         return "non-finite values"
     if np.any(scene.container.phi(frame.positions) < -scene.support_radius):
         return "particles left the domain"
     ratio = frame.density / scene.physics.eos.rho0
-    if ratio.min() < DENSITY_RATIO[0] or ratio.max() > DENSITY_RATIO[1]:
+    if np.mean(ratio < DENSITY_RATIO[0]) > DILUTE_FRACTION or ratio.max() > DENSITY_RATIO[1]:
         return f"density ratio {ratio.min():.3g}..{ratio.max():.3g} outside [{DENSITY_RATIO[0]}, {DENSITY_RATIO[1]}]"
     return None
 

@@ -78,6 +78,7 @@ def test_cli_run_prints_summary_and_writes(tmp_path, capsys):
     out = capsys.readouterr().out
     assert code == 1, "an impossible gate must give exit status 1"
     assert "pressure_rel_l2" in out and "FAIL" in out and "particle-steps/s" in out
+    assert "scheme: viscosity artificial, boundary wall_particles (no_slip)" in out
     assert list(tmp_path.glob("runs/hydrostatic/reference/*/results.nc"))
 
 

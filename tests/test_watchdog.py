@@ -30,7 +30,6 @@ def test_healthy_frame_passes(scene):
     ({"pressure": np.nan}, "non-finite"),
     ({"velocities": [np.inf, 0.0]}, "non-finite"),
     ({"positions": [-0.5, 0.5]}, "left the domain"),
-    ({"density": 400.0}, "density ratio"),
     ({"density": 2500.0}, "density ratio"),
 ])
 def test_each_trigger_fires(scene, change, words):
@@ -39,3 +38,10 @@ def test_each_trigger_fires(scene, change, words):
 
 def test_a_particle_just_outside_within_one_support_is_tolerated(scene):
     assert watchdog(frame(scene, positions=[-0.5 * scene.support_radius, 0.5]), scene) is None
+
+
+def test_one_dilute_spray_particle_is_tolerated_a_dilute_bulk_is_not(scene):
+    assert watchdog(frame(scene, density=250.0), scene) is None
+    f = frame(scene)
+    f.density[: scene.n_particles // 10] = 400.0
+    assert "density ratio" in watchdog(f, scene)
