@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test clean
+.PHONY: run test bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -17,7 +17,11 @@ run: $(STAMP)
 	$(BIN)/sphbench run dam_break || test $$? -eq 1
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q --ignore=tests/benchmarks
+
+# speed of the reference solver's compiled parts (pytest-benchmark); not part of `make test`
+bench: $(STAMP)
+	$(BIN)/python -m pytest -q tests/benchmarks --benchmark-columns=mean,stddev,rounds
 
 clean:
 	rm -rf $(VENV) reports

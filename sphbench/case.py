@@ -181,6 +181,9 @@ COMMON_SCHEMA: dict[str, Any] = {
                          "count of evenly spaced times the validation observes (0: at the outputs only)"),
     },
     "solver": Field(lambda v: _table(v), {}, "solver-specific options, passed through"),
+    "stability": {
+        "max_speed_factor": Field(positive(), 10.0, "a run is unstable above this x the case's velocity scale"),
+    },
 }
 
 

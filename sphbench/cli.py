@@ -40,6 +40,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--out", type=Path, default=Path("reports"), help="results folder (default: reports/)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--threads", type=int, help="compute threads (default: all cores)")
+    run.add_argument("--max-wall", type=float, metavar="S", help="end the run as 'failed: budget' after S s of wall time")
+    run.add_argument("--max-steps", type=int, metavar="N", help="end the run as 'failed: budget' after N steps")
     sw = sub.add_parser("sweep", help="run the product of listed values; metrics against spacing with fitted order",
                         description="Run CASE for every combination of the listed values (each stored as usual; "
                                     "identical runs already in --out are reused), then print each metric against "
@@ -66,7 +68,46 @@ def _parser() -> argparse.ArgumentParser:
     gt.add_argument("--baseline", type=Path, help="results folder holding the baseline runs")
     gt.add_argument("--junit", type=Path, help="write JUnit XML here")
     gt.add_argument("--quiet", action="store_true")
+    st = sub.add_parser("stability", help="stable / unstable / failed over a grid of one or two varied keys",
+                        description="Run CASE over the grid of one or two --vary KEY=V1,V2,... (reusing stored "
+                                    "runs), print the map (stable with its error, unstable with the time, failed) "
+                                    "and write it to <out>/stability/. Exit status 0, or 2 on bad input.")
+    st.add_argument("case")
+    st.add_argument("--vary", action="append", default=[], metavar="KEY=V1,V2,...")
+    st.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="a fixed override for every cell (repeatable)")
+    st.add_argument("--solver", default="reference")
+    st.add_argument("--out", type=Path, default=Path("reports"))
+    st.add_argument("--max-wall", type=float, default=300.0, metavar="S", help="budget per run (default 300 s)")
+    st.add_argument("--quiet", action="store_true")
     return p
+
+
+def _stability(args, console: Console) -> int:
+    from .stability import stability_map
+
+    if any("," in o.partition("=")[2] and "[" not in o for o in args.overrides):
+        raise CaseError("stability --set takes one value; list values with --vary")
+    ds = stability_map(args.case, args.vary, args.solver, args.out, console, not args.quiet,
+                       fixed=args.overrides, max_wall=args.max_wall)
+    dims = list(ds["verdict"].dims)
+    rows = ds[dims[0]].values
+    cols = ds[dims[1]].values if len(dims) == 2 else ["-"]
+    table = Table(f"{dims[0]} \\ {dims[1] if len(dims) == 2 else ''}", *map(str, cols),
+                  title=f"stability of {args.case} on {args.solver} (stable: {ds.attrs['error_metric']})")
+    style = {"stable": "green", "unstable": "red", "failed": "yellow"}
+    for i, r in enumerate(rows):
+        cells = []
+        for j in range(len(cols)):
+            idx = (i, j) if len(dims) == 2 else (i,)
+            v = str(ds["verdict"].values[idx])
+            detail = (f"{ds['error'].values[idx]:.3g}" if v == "stable" else
+                      f"t={ds['failure_time'].values[idx]:.3g} s" if v == "unstable" else "budget/failed")
+            cells.append(f"[{style[v]}]{v}[/{style[v]}] {detail}")
+        table.add_row(str(r), *cells)
+    console.print(table)
+    console.print(f"map: {ds.attrs['path']}")
+    return EXIT_OK
 
 
 def _gate(args, console: Console) -> int:
@@ -208,7 +249,8 @@ def _run(args, console: Console) -> int:
             raise SolverError(f"--threads must be between 1 and {numba.config.NUMBA_NUM_THREADS}")
         numba.set_num_threads(args.threads)
     case = case_mod.load(args.case, args.overrides)
-    outcome = run_case(case, args.solver, args.out, console=console, progress=not args.quiet)
+    outcome = run_case(case, args.solver, args.out, console=console, progress=not args.quiet,
+                       max_wall=args.max_wall, max_steps=args.max_steps)
     _summary(outcome, console)
     if not outcome.completed:
         console.print(f"[red]{outcome.status}[/red]")
@@ -227,6 +269,8 @@ def main(argv: list[str] | None = None) -> int:
             return _sweep(args, console)
         if args.verb == "gate":
             return _gate(args, console)
+        if args.verb == "stability":
+            return _stability(args, console)
         return _run(args, console)
     except (CaseError, SolverError) as e:
         err.print(f"error: {e}", markup=False, highlight=False, soft_wrap=True)

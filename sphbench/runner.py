@@ -59,7 +59,21 @@ def watchdog(frame, scene) -> str | None:
     ratio = frame.density / scene.physics.eos.rho0
     if np.mean(ratio < DENSITY_RATIO[0]) > DILUTE_FRACTION or ratio.max() > DENSITY_RATIO[1]:
         return f"density ratio {ratio.min():.3g}..{ratio.max():.3g} outside [{DENSITY_RATIO[0]}, {DENSITY_RATIO[1]}]"
+    scale = velocity_scale(scene)
+    speed = float(np.sqrt(np.max(np.sum(frame.velocities**2, axis=1))))
+    if scale > 0 and speed > scene.max_speed_factor * scale:
+        return f"speed {speed:.3g} m/s above {scene.max_speed_factor:g} x the velocity scale {scale:.3g} m/s"
     return None
+
+
+def velocity_scale(scene) -> float:
+    """The scene's own scale, else sqrt(|g| H) with H the initial height of the fluid."""
+    if scene.velocity_scale > 0:
+        return scene.velocity_scale
+    g = scene.physics.gravity
+    if g is None:
+        return 0.0
+    return float(np.sqrt(np.linalg.norm(g) * np.ptp(scene.positions[:, 1])))
 
 
 class _Progress:
@@ -85,9 +99,18 @@ class _Progress:
             self.bar.stop()
 
 
+class _Budget(Exception):
+    pass
+
+
 def run_case(case: Case, solver_name: str = "reference", out: Path = Path("reports"),
-             console: Console | None = None, progress: bool = True) -> RunOutcome:
-    """Run ``case`` on ``solver_name``; raises CaseError/SolverError before anything starts."""
+             console: Console | None = None, progress: bool = True,
+             max_wall: float | None = None, max_steps: int | None = None) -> RunOutcome:
+    """Run ``case`` on ``solver_name``; raises CaseError/SolverError before anything starts.
+
+    ``max_wall`` (s) and ``max_steps`` end a run as ``failed: budget ...`` instead of letting
+    it run on (checked after every chunk of steps).
+    """
     console = console or Console()
     kind = get_kind(case.kind)
     if not getattr(kind, "SIMULATES", True):
@@ -127,6 +150,10 @@ def run_case(case: Case, solver_name: str = "reference", out: Path = Path("repor
                     raise SolverBlewUp(reason, frame.time)
                 chunk *= min(2.0, max(0.5, _CHUNK_WALL / max(elapsed, 1e-6)))
                 st = solver.stats()
+                if max_wall is not None and time.perf_counter() - wall0 > max_wall:
+                    raise _Budget(f"wall time above {max_wall:g} s at t = {t:.6g} s")
+                if max_steps is not None and st.steps > max_steps:
+                    raise _Budget(f"more than {max_steps} steps at t = {t:.6g} s")
                 bar.update(t, st.steps, n * st.steps / max(st.stepping_s, 1e-9))
             observer.observe(frame)
             if write:
@@ -135,6 +162,8 @@ def run_case(case: Case, solver_name: str = "reference", out: Path = Path("repor
         status = f"unstable: {e}"
     except SolverError as e:
         status = f"failed: {e}"
+    except _Budget as e:
+        status = f"failed: budget: {e}"
     finally:
         bar.close()
     st = solver.stats()

@@ -56,43 +56,41 @@ class SweepRun:
     path: Path
 
 
-def find_existing(out: Path, case, solver: str, version: str) -> Path | None:
+def find_existing(out: Path, case, solver: str, version: str, any_status: bool = False) -> Path | None:
+    """The newest stored run of ``case`` with identical parameters and solver version
+    (completed only, unless ``any_status``)."""
     for path in sorted((Path(out) / "runs" / case.name / solver).glob("*/results.nc"), reverse=True):
         with xr.open_dataset(path) as ds:
             a = ds.attrs
             if (a.get("parameters_digest") == case.digest() and a.get("solver_version") == version
-                    and a.get("status") == "completed"):
+                    and (any_status or a.get("status") == "completed")):
                 return path
     return None
 
 
-def _from_file(path: Path, overrides: dict) -> SweepRun:
+def _from_file(path: Path, overrides: dict, reused: bool) -> SweepRun:
     with xr.open_dataset(path) as ds:
         metrics = {k: float(v.item()) for k, v in ds.data_vars.items() if v.attrs.get("role") == "metric"}
-        return SweepRun(overrides, float(ds.attrs["spacing_m"]), ds.attrs["status"], metrics,
-                        float(ds.attrs["wall_time_s"]), True, path)
+        return SweepRun(overrides, float(ds.attrs.get("spacing_m", np.nan)), ds.attrs["status"], metrics,
+                        float(ds.attrs["wall_time_s"]), reused, path)
 
 
 def run_sweep(name: str, sets: list[str], solver: str = "reference", out: Path = Path("reports"),
-              force: bool = False, console=None, progress: bool = True) -> list[SweepRun]:
+              force: bool = False, console=None, progress: bool = True, reuse_any_status: bool = False,
+              **budget) -> list[SweepRun]:
+    """Run (or reuse) every combination; ``budget`` is passed to ``run_case``."""
     axes = [split_values(s) for s in sets]
     version = solvers.get(solver)().version()
     runs = []
     for combo in itertools.product(*[vals for _, vals in axes]):
         overrides = {k: v for (k, _), v in zip(axes, combo)}
         case = case_mod.load(name, overrides)
-        existing = None if force else find_existing(out, case, solver, version)
+        existing = None if force else find_existing(out, case, solver, version, reuse_any_status)
         if existing is not None:
-            runs.append(_from_file(existing, overrides))
+            runs.append(_from_file(existing, overrides, reused=True))
             continue
-        outcome = run_case(case, solver, out, console=console, progress=progress)
-        if outcome.completed:
-            run = _from_file(outcome.results_path, overrides)
-            run.reused = False
-        else:
-            run = SweepRun(overrides, float("nan"), outcome.status, {}, outcome.cost["wall_time_s"], False,
-                           outcome.results_path)
-        runs.append(run)
+        outcome = run_case(case, solver, out, console=console, progress=progress, **budget)
+        runs.append(_from_file(outcome.results_path, overrides, reused=False))
     return runs
 
 
@@ -108,7 +106,7 @@ def fitted_order(spacing, error) -> float:
 def orders(runs: list[SweepRun]) -> list[tuple[dict, str, float]]:
     """(other settings, metric, order) for every group of runs that differ only in resolution."""
     groups: dict[tuple, list[SweepRun]] = {}
-    for r in runs:
+    for r in (r for r in runs if r.status == "completed"):
         key = tuple((k, str(v)) for k, v in r.overrides.items() if k != SPACING_KEY)
         groups.setdefault(key, []).append(r)
     out = []

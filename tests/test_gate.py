@@ -88,3 +88,11 @@ def test_missing_baseline_is_reported_not_a_crash(ran, tmp_path, capsys):
     assert v.notes and "no completed baseline run" in v.notes[0]
     v = ci.verdict(run.results_path, baseline=tmp_path / "new")
     assert any(g.metric == "wall_time_s vs baseline" and g.passed for g in v.gates)
+
+
+def test_pytest_fixture_passes_and_fails_with_the_gate_table(sphbench_case):
+    sphbench_case("kernels").assert_gates()
+    run = sphbench_case("hydrostatic", overrides=[*[q for q in QUICK if q != "--set"], "gates.pressure_rel_l2.max=1e-9"])
+    with pytest.raises(pytest.fail.Exception) as e:
+        run.assert_gates()
+    assert "FAIL  pressure_rel_l2" in str(e.value) and "bound <= 1e-09" in str(e.value)

@@ -62,6 +62,7 @@ def block_in_box_scene(case: Case, fluid_hi: np.ndarray, dx: float) -> Scene:
         container=BoxContainer(np.zeros(d), tank_extent(case), np.ones(d, dtype=bool)),
         period=np.zeros(d), physics=phys, end_time=case["time.end"], cfl=case["time.cfl"],
         output_times=output_times(case), sample_times=sample_times(case),
+        max_speed_factor=case["stability.max_speed_factor"],
     )
 
 

@@ -72,6 +72,8 @@ def build_scene(case: Case) -> Scene:
         container=BoxContainer(np.zeros(d), hi, walled), period=np.where(walled, 0.0, hi),
         physics=phys, end_time=case["time.end"], cfl=case["time.cfl"],
         output_times=common.output_times(case), sample_times=common.sample_times(case),
+        velocity_scale=analytic.poiseuille_peak(phys.body_force[0], phys.viscosity.nu, L),
+        max_speed_factor=case["stability.max_speed_factor"],
     )
 
 

@@ -1,0 +1,69 @@
+"""``sphbench stability``: a grid of runs over one or two varied keys, each judged stable,
+unstable (with the time it happened) or failed, with the error of every stable run.
+
+Runs are stored and reused like a sweep's (an identical earlier run is reused whatever its
+status). The map is printed and written to ``<out>/stability/<case>-<digest>.nc``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from . import case as case_mod
+from .results import write_atomic
+from .sweep import run_sweep, split_values
+
+_AT = re.compile(r" at t = ([0-9.eE+-]+) s")
+
+
+def verdict(status: str) -> tuple[str, float]:
+    """('stable' | 'unstable' | 'failed', time of failure or nan)."""
+    if status == "completed":
+        return "stable", float("nan")
+    m = _AT.search(status)
+    return ("unstable" if status.startswith("unstable") else "failed"), (float(m.group(1)) if m else float("nan"))
+
+
+def error_metric(name: str) -> str:
+    """The metric a stable cell reports: the case's first gate, else its first metric."""
+    from .validations import get_kind
+
+    c = case_mod.load(name)
+    return next(iter(g for g in c["gates"] if g != "baseline"), None) or next(iter(get_kind(c.kind).METRICS))
+
+
+def stability_map(name: str, varies: list[str], solver: str = "reference", out: Path = Path("reports"),
+                  console=None, progress: bool = True, fixed: list[str] = (), **budget) -> xr.Dataset:
+    """``fixed``: single-valued ``KEY=VALUE`` overrides applied to every cell."""
+    if not 1 <= len(varies) <= 2:
+        raise case_mod.CaseError("stability needs one or two --vary KEY=V1,V2,...")
+    axes = [split_values(v) for v in varies]
+    # fixed overrides are one-valued axes after the varied ones: the product order is unchanged
+    runs = run_sweep(name, [*varies, *fixed], solver, out, console=console, progress=progress,
+                     reuse_any_status=True, **budget)
+    metric = error_metric(name)
+    shape = tuple(len(vals) for _, vals in axes)
+    status = np.empty(shape, dtype=object)
+    t_fail = np.full(shape, np.nan)
+    error = np.full(shape, np.nan)
+    for k, r in enumerate(runs):
+        idx = np.unravel_index(k, shape)
+        status[idx], t_fail[idx] = verdict(r.status)
+        if status[idx] == "stable":
+            error[idx] = r.metrics.get(metric, np.nan)
+    dims = [key for key, _ in axes]
+    coords = {key: [str(v) for v in vals] for key, vals in axes}
+    ds = xr.Dataset({"verdict": (dims, status.astype(str)), "failure_time": (dims, t_fail, {"units": "s"}),
+                     "error": (dims, error, {"metric": metric})}, coords=coords)
+    ds.attrs.update({"case": name, "solver": solver, "error_metric": metric})
+    ds.attrs["fixed"] = "; ".join(fixed)
+    digest = hashlib.sha256(repr((name, solver, varies, list(fixed))).encode()).hexdigest()[:10]
+    folder = Path(out) / "stability"
+    folder.mkdir(parents=True, exist_ok=True)
+    ds.attrs["path"] = str(write_atomic(ds, folder / f"{name}-{digest}.nc"))
+    return ds

@@ -1,0 +1,57 @@
+"""Hard cases end in verdicts, budgets end runs cleanly, and the stability map."""
+
+import time
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from sphbench import case as case_mod, cli
+from sphbench.stability import stability_map, verdict
+
+HARD = [n for n in case_mod.case_names() if "hard" in case_mod.load(n).tags]
+
+
+def test_there_are_hard_cases_of_every_kind_asked_for():
+    assert {"hydrostatic_tall_coarse", "hydrostatic_stiff_dt", "dam_break_fast", "poiseuille_low_viscosity",
+            "free_surface_tensile", "dam_break_seed_gradient"} <= set(HARD)
+    for name in HARD:
+        assert "Hard:" in case_mod.load(name)["description"]
+
+
+def test_stiff_dt_is_unstable_quickly_with_one_line(tmp_path, capsys):
+    tic = time.perf_counter()
+    code = cli.main(["run", "hydrostatic_stiff_dt", "--quiet", "--out", str(tmp_path)])
+    assert code == 2 and time.perf_counter() - tic < 60
+    out = capsys.readouterr().out
+    assert [line for line in out.splitlines() if line.startswith("unstable: ") and " at t = " in line]
+    path, = tmp_path.glob("runs/hydrostatic_stiff_dt/reference/*/results.nc")
+    assert xr.open_dataset(path).attrs["status"].startswith("unstable: ")
+
+
+def test_step_budget_ends_a_run_as_failed(tmp_path, capsys):
+    code = cli.main(["run", "hydrostatic", "--quiet", "--out", str(tmp_path), "--max-steps", "50",
+                     "--set", "resolution.particles_across=10"])
+    assert code == 2
+    assert "failed: budget: more than 50 steps" in capsys.readouterr().out
+    path, = tmp_path.glob("runs/hydrostatic/reference/*/results.nc")
+    assert xr.open_dataset(path).attrs["status"].startswith("failed: budget")
+
+
+def test_verdict_parsing():
+    state, t = verdict("completed")
+    assert state == "stable" and np.isnan(t)
+    assert verdict("unstable: non-finite values at t = 0.25 s") == ("unstable", 0.25)
+    assert verdict("failed: budget: more than 5 steps at t = 1 s")[0] == "failed"
+
+
+def test_stability_map_marks_stable_and_unstable_cells_and_reuses(tmp_path):
+    fixed = ["resolution.particles_across=10", "time.end=0.5", "time.outputs=5"]
+    ds = stability_map("hydrostatic", ["time.cfl=0.25,8.0"], out=tmp_path, progress=False, fixed=fixed)
+    assert list(ds["verdict"].values) == ["stable", "unstable"]
+    assert np.isfinite(ds["error"].values[0]) and np.isnan(ds["error"].values[1])
+    assert 0 < ds["failure_time"].values[1] <= 0.5
+    assert xr.open_dataset(ds.attrs["path"])["verdict"].values.tolist() == ["stable", "unstable"]
+    again = stability_map("hydrostatic", ["time.cfl=0.25,8.0"], out=tmp_path, progress=False, fixed=fixed)
+    assert len(list(tmp_path.glob("runs/hydrostatic/reference/*/results.nc"))) == 2   # reused, not rerun
+    assert again["verdict"].values.tolist() == ds["verdict"].values.tolist()
