@@ -80,7 +80,22 @@ def _parser() -> argparse.ArgumentParser:
     st.add_argument("--out", type=Path, default=Path("reports"))
     st.add_argument("--max-wall", type=float, default=300.0, metavar="S", help="budget per run (default 300 s)")
     st.add_argument("--quiet", action="store_true")
+    rp = sub.add_parser("report", help="write one self-contained HTML page from the runs in --out",
+                        description="Read <out>/runs/**/results.nc and write <out>/index.html (inline figures, "
+                                    "no network, no JavaScript).")
+    rp.add_argument("--out", type=Path, default=Path("reports"))
+    rp.add_argument("--title", help="page title (default: sphbench report)")
+    run.add_argument("--report", action="store_true", help="refresh <out>/index.html after the run")
     return p
+
+
+def _report(args, console: Console) -> int:
+    from .report import build
+
+    if not list(Path(args.out).glob("runs/*/*/*/results.nc")):
+        raise CaseError(f"no runs under {args.out}/runs: nothing to report")
+    console.print(f"report: {build(args.out, args.title)}")
+    return EXIT_OK
 
 
 def _stability(args, console: Console) -> int:
@@ -252,6 +267,10 @@ def _run(args, console: Console) -> int:
     outcome = run_case(case, args.solver, args.out, console=console, progress=not args.quiet,
                        max_wall=args.max_wall, max_steps=args.max_steps)
     _summary(outcome, console)
+    if args.report:
+        from .report import build
+
+        console.print(f"report: {build(args.out)}")
     if not outcome.completed:
         console.print(f"[red]{outcome.status}[/red]")
         return EXIT_ERROR
@@ -271,6 +290,8 @@ def main(argv: list[str] | None = None) -> int:
             return _gate(args, console)
         if args.verb == "stability":
             return _stability(args, console)
+        if args.verb == "report":
+            return _report(args, console)
         return _run(args, console)
     except (CaseError, SolverError) as e:
         err.print(f"error: {e}", markup=False, highlight=False, soft_wrap=True)

@@ -85,7 +85,8 @@ class Observer:
         self.v0 = analytic.poiseuille_peak(self.F, self.nu, self.L)
         self.eos = scene.physics.eos
         self.dx = scene.spacing
-        self.times, self.err, self.vy = [], [], []
+        self.times, self.err, self.vy, self.u_binned = [], [], [], []
+        self.edges = np.linspace(0.0, self.L, int(round(self.L / self.dx)) + 1)
         self.last = None
 
     def observe(self, frame) -> None:
@@ -94,17 +95,19 @@ class Observer:
         self.times.append(frame.time)
         self.err.append(metrics.rel_l2(frame.velocities[:, 0], ref) if frame.time > 0 else float("nan"))
         self.vy.append(float(np.abs(frame.velocities[:, 1]).max()) / self.v0)
+        self.u_binned.append(metrics.binned_mean(y, frame.velocities[:, 0], self.edges))
         self.last = frame
 
     def result(self) -> common.Evaluation:
         f = self.last
-        edges = np.linspace(0.0, self.L, int(round(self.L / self.dx)) + 1)
-        centres = 0.5 * (edges[1:] + edges[:-1])
+        centres = 0.5 * (self.edges[1:] + self.edges[:-1])
+        ref_t = np.array([analytic.poiseuille_velocity(centres, t, self.F, self.nu, self.L) for t in self.times])
         prof = xr.Dataset(
-            {"u_sim": ("y", metrics.binned_mean(f.positions[:, 1], f.velocities[:, 0], edges),
+            {"u_sim": ("y", self.u_binned[-1],
                        {"units": "m/s", "long_name": f"particle u binned across the channel, t = {f.time:g} s"}),
-             "u_ref": ("y", analytic.poiseuille_velocity(centres, f.time, self.F, self.nu, self.L),
-                       {"units": "m/s", "long_name": "series solution (Morris et al. 1997)"})},
+             "u_ref": ("y", ref_t[-1], {"units": "m/s", "long_name": "series solution (Morris et al. 1997)"}),
+             "u_sim_profiles": (("time", "y"), np.array(self.u_binned), {"units": "m/s"}),
+             "u_ref_profiles": (("time", "y"), ref_t, {"units": "m/s"})},
             coords={"y": ("y", centres, {"units": "m"})})
         err = np.array(self.err)
         return common.Evaluation(

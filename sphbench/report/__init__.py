@@ -1,0 +1,209 @@
+"""``sphbench report``: one self-contained HTML page from ``<out>/runs/**/results.nc``.
+
+Inline CSS and figures (SVG, PNG as data URIs), no network, no JavaScript. A header with
+version, commit, machine, date and the gate summary linking to each case; per case its
+description, gate table, key figure against its reference, a metric over time and a
+particle snapshot of the last frame; across runs, error against spacing with the fitted
+order and wall time against error (Pareto front); failed and unstable runs with reasons.
+"""
+
+from __future__ import annotations
+
+import datetime
+import html
+import os
+import tempfile
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import meshio
+import numpy as np
+import xarray as xr
+
+from .. import __version__
+from ..results import git_commit, machine
+from ..sweep import fitted_order
+from . import figures
+
+KEY_FIGURE = {"hydrostatic": figures.hydrostatic, "poiseuille": figures.poiseuille,
+              "dam_break": figures.dam_break, "dam_break_wall": figures.dam_break_wall}
+MAIN_SERIES = {"hydrostatic": "pressure_rel_l2", "poiseuille": "velocity_rel_l2",
+               "dam_break": "front_position", "dam_break_wall": "sensor_pressure"}
+
+CSS = """body{font-family:sans-serif;max-width:1100px;margin:auto;padding:1em;color:#222}
+h1{font-size:1.5em}h2{border-bottom:1px solid #ccc;padding-top:.6em}
+table{border-collapse:collapse;margin:.5em 0;font-size:.85em}td,th{border:1px solid #ccc;padding:2px 6px}
+.pass{color:#070}.fail{color:#b00;font-weight:bold}.unstable{color:#b60;font-weight:bold}
+.figs{display:flex;flex-wrap:wrap;gap:8px}.fig{margin:0}.fig svg,.fig img{max-width:520px;height:auto}
+.meta{color:#555;font-size:.9em}"""
+
+
+@dataclass
+class Run:
+    path: Path
+    ds: xr.Dataset
+
+    @property
+    def case(self) -> str:
+        return self.ds.attrs["case"]
+
+    @property
+    def status(self) -> str:
+        return self.ds.attrs["status"]
+
+    def gates(self) -> list[tuple[str, float, str, bool, float]]:
+        if "gate" not in self.ds.coords:
+            return []
+        d = self.ds
+        return [(str(g), float(d.gate_value[i]), str(d.gate_bound.values[i]), bool(d.gate_passed[i]),
+                 float(d.gate_margin[i])) for i, g in enumerate(d.gate.values)]
+
+    def params(self) -> dict:
+        return tomllib.loads(self.ds.attrs.get("parameters", ""))
+
+    def scheme(self) -> str:
+        """Solver and scheme options (what a convergence line holds fixed)."""
+        visc = self.params().get("physics", {}).get("viscosity", {}).get("kind")
+        return f"{self.ds.attrs['solver']}{' ' + visc if visc else ''}"
+
+    def label(self) -> str:
+        n = self.params().get("resolution", {}).get("particles_across", "?")
+        return f"{self.scheme()} n={n}"
+
+
+def load_runs(out: Path) -> list[Run]:
+    runs = []
+    for path in sorted(Path(out).glob("runs/*/*/*/results.nc")):
+        with xr.open_dataset(path) as ds:
+            runs.append(Run(path, ds.load()))
+    return runs
+
+
+def _esc(x) -> str:
+    return html.escape(str(x))
+
+
+def _gate_table(run: Run) -> str:
+    rows = "".join(
+        f"<tr><td>{_esc(m)}</td><td>{v:.4g}</td><td>{_esc(b)}</td>"
+        f"<td class=\"{'pass' if ok else 'fail'}\">{'PASS' if ok else 'FAIL'}</td><td>{mg:+.1%}</td></tr>"
+        for m, v, b, ok, mg in run.gates())
+    return f"<table><tr><th>metric</th><th>value</th><th>bound</th><th>verdict</th><th>margin</th></tr>{rows}</table>" if rows else ""
+
+
+def _kernels_table(ds: xr.Dataset) -> str:
+    head = "".join(f"<th>shepard {d}D h/dx={r:g}</th>" for d in ds.dimension.values for r in ds.support_ratio.values)
+    rows = []
+    for name in ds.kernel.values:
+        cells = "".join(f"<td>{ds['shepard_interior'].sel(kernel=name, dimension=d, support_ratio=r, lattice='regular').item():.2e}</td>"
+                        for d in ds.dimension.values for r in ds.support_ratio.values)
+        integ = "".join(f"<td>{ds['integral_error'].sel(kernel=name, dimension=d).item():.1e}</td>" for d in ds.dimension.values)
+        rows.append(f"<tr><td>{_esc(name)}</td>{integ}{cells}</tr>")
+    ih = "".join(f"<th>|int W - 1| {d}D</th>" for d in ds.dimension.values)
+    return (f'<figure class="fig"><table><tr><th>kernel</th>{ih}{head}</tr>{"".join(rows)}</table>'
+            "<figcaption>normalization: quadrature integral and lattice Shepard sum |sum V W - 1| (interior)"
+            "</figcaption></figure>")
+
+
+def _snapshot(run: Run) -> str:
+    frames = sorted((run.path.parent / "vtk").glob("frame_*.vtu"))
+    if not frames:
+        return ""
+    mesh = meshio.read(frames[-1])
+    return figures.snapshot(mesh.points, mesh.point_data["pressure"], float(run.ds.attrs.get("simulated_s", 0.0)))
+
+
+def _case_section(case: str, runs: list[Run]) -> str:
+    latest = runs[-1]
+    ok = [r for r in runs if r.status == "completed"]
+    show = ok[-1] if ok else latest
+    kind = show.ds.attrs["kind"]
+    parts = [f'<h2 id="{_esc(case)}">{_esc(case)}</h2>',
+             f'<p>{_esc(show.ds.attrs["description"])}</p>',
+             f'<p class="meta">latest run: {_esc(show.path.parent.name)} on {_esc(show.ds.attrs["solver"])}, '
+             f'status {_esc(show.status)}, {show.ds.attrs.get("wall_time_s", float("nan")):.1f} s wall</p>',
+             _gate_table(show), '<div class="figs">']
+    if kind == "kernels":
+        parts.append(_kernels_table(show.ds))
+    elif show.status == "completed" and kind in KEY_FIGURE:
+        parts.append(KEY_FIGURE[kind](show.ds))
+    series = MAIN_SERIES.get(kind)
+    if series and f"{series}_series" in show.ds:
+        parts.append(figures.series(show.ds, series, show.ds[f"{series}_series"].attrs.get("units", "")))
+    if kind != "kernels":
+        parts.append(_snapshot(show))
+    parts.append("</div>")
+    parts.append(_across_runs(runs))
+    return "\n".join(parts)
+
+
+MAIN_ERROR = {"hydrostatic": "pressure_rel_l2", "poiseuille": "velocity_rel_l2_steady",
+              "dam_break": "front_rel_error_mm", "dam_break_wall": "sensor_mae"}
+
+
+def _main_metric(run: Run) -> str | None:
+    """The error a kind is judged by, else its first gate."""
+    kind = run.ds.attrs["kind"]
+    if kind in MAIN_ERROR:
+        return MAIN_ERROR[kind]
+    gates = [g[0] for g in run.gates() if " vs baseline" not in g[0]]
+    return gates[0] if gates else None
+
+
+def _across_runs(runs: list[Run]) -> str:
+    ok = [r for r in runs if r.status == "completed" and "spacing_m" in r.ds.attrs]
+    metric = _main_metric(ok[-1]) if ok else None
+    if not metric or len(ok) < 2:
+        return ""
+    groups: dict[str, list[Run]] = {}
+    for r in ok:
+        if metric in r.ds:
+            groups.setdefault(r.scheme(), []).append(r)
+    conv = {}
+    for label, rs in groups.items():
+        dx = np.array([float(r.ds.attrs["spacing_m"]) for r in rs])
+        err = np.array([float(r.ds[metric]) for r in rs])
+        if np.unique(dx).size >= 2:
+            conv[label] = (dx, err, fitted_order(dx, err))
+    points = [(float(r.ds[metric]), float(r.ds.attrs["wall_time_s"]), r.label()) for r in ok if metric in r.ds]
+    figs = [figures.convergence(conv, metric)] if conv else []
+    if len([p for p in points if p[0] > 0]) >= 2:
+        figs.append(figures.pareto([p for p in points if p[0] > 0], metric))
+    return '<h3>across runs</h3><div class="figs">' + "".join(figs) + "</div>" if figs else ""
+
+
+def build(out: Path, title: str | None = None) -> Path:
+    """Write ``<out>/index.html`` atomically and return its path."""
+    runs = load_runs(out)
+    by_case: dict[str, list[Run]] = {}
+    for r in runs:
+        by_case.setdefault(r.case, []).append(r)
+    latest = {c: rs[-1] for c, rs in by_case.items()}
+    npass = sum(g[3] for r in latest.values() for g in r.gates())
+    nfail = sum(not g[3] for r in latest.values() for g in r.gates())
+    nbad = sum(r.status != "completed" for r in latest.values())
+    links = " ".join(f'<a href="#{_esc(c)}">{_esc(c)}</a>' for c in by_case)
+    bad = [r for r in runs if r.status != "completed"]
+    bad_rows = "".join(f"<tr><td>{_esc(r.case)}</td><td>{_esc(r.ds.attrs['solver'])}</td><td>{_esc(r.path.parent.name)}</td>"
+                       f"<td class=\"unstable\">{_esc(r.status)}</td></tr>" for r in bad)
+    body = [f"<h1>{_esc(title or 'sphbench report')}</h1>",
+            f'<p class="meta">sphbench {__version__}, commit {_esc(git_commit())}, {_esc(machine())}, '
+            f'{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC; {len(runs)} runs</p>',
+            f'<p>gates of the latest run per case: <span class="pass">{npass} pass</span>, '
+            f'<span class="fail">{nfail} fail</span>, <span class="unstable">{nbad} unstable or failed runs</span>'
+            f" &mdash; {links}</p>"]
+    if bad:
+        body.append(f'<h2 id="failed">failed and unstable runs</h2><table><tr><th>case</th><th>solver</th><th>run</th>'
+                    f"<th>status</th></tr>{bad_rows}</table>")
+    body += [_case_section(c, rs) for c, rs in by_case.items()]
+    page = (f"<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>{_esc(title or 'sphbench report')}</title>"
+            f"<style>{CSS}</style></head><body>{''.join(body)}</body></html>")
+    Path(out).mkdir(parents=True, exist_ok=True)
+    target = Path(out) / "index.html"
+    fd, tmp = tempfile.mkstemp(dir=out, prefix=".index.", suffix=".html")
+    with os.fdopen(fd, "w") as f:
+        f.write(page)
+    os.chmod(tmp, 0o644)  # mkstemp makes 0600
+    os.replace(tmp, target)
+    return target

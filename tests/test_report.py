@@ -1,0 +1,73 @@
+"""The HTML report: self-contained, one section per case, every figure with a size in a real browser."""
+
+import re
+import shutil
+import time
+from pathlib import Path
+
+import pytest
+
+from sphbench import case as case_mod, cli
+from sphbench.report import build
+from sphbench.runner import run_case
+
+SHORT = {
+    "hydrostatic": ["resolution.particles_across=10", "time.end=0.4", "time.outputs=4", "physics.gravity_ramp=0.2"],
+    "poiseuille": ["resolution.particles_across=10", "time.end=0.05", "time.outputs=[0.0225, 0.05]"],
+    "dam_break": ["resolution.particles_across=10", "time.end=0.07", "time.outputs=7"],
+    "kernels": [],
+}
+CHROMIUM, DRIVER = shutil.which("chromium"), shutil.which("chromedriver")
+
+
+@pytest.fixture(scope="module")
+def page(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reports")
+    for name, over in SHORT.items():
+        run_case(case_mod.load(name, over), "reference", out, progress=False)
+    run_case(case_mod.load("hydrostatic", SHORT["hydrostatic"] + ["time.cfl=8.0"]), "reference", out, progress=False)
+    tic = time.perf_counter()
+    path = build(out, title="test report")
+    return path, time.perf_counter() - tic
+
+
+def test_page_is_self_contained_with_every_case(page):
+    path, seconds = page
+    text = path.read_text()
+    assert seconds < 30
+    for name in SHORT:
+        assert f'<h2 id="{name}">' in text
+    assert "<script" not in text and not re.search(r'(src|href)="https?:', text)
+    assert text.count("<svg") >= 5 and "data:image/png;base64," in text
+    assert 'id="failed"' in text and "unstable: particles left the domain" in text
+
+
+def test_cli_report_needs_runs(tmp_path, capsys):
+    assert cli.main(["report", "--out", str(tmp_path)]) == 2
+    assert "nothing to report" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(not (CHROMIUM and DRIVER), reason="Debian chromium and chromium-driver are not installed "
+                                                      "(.ci/run installs them with apt-get)")
+def test_page_renders_in_headless_chromium(page, tmp_path):
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = CHROMIUM
+    for flag in ("--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                 "--disable-component-update", f"--user-data-dir={tmp_path / 'profile'}", "--window-size=1200,2000"):
+        opts.add_argument(flag)
+    driver = webdriver.Chrome(service=Service(DRIVER), options=opts)
+    try:
+        driver.get(Path(page[0]).as_uri())
+        ids = driver.execute_script("return [...document.querySelectorAll('h2')].map(h => h.id)")
+        assert set(SHORT) <= set(ids)
+        sizes = driver.execute_script(
+            "return [...document.querySelectorAll('figure.fig')].map(f => {const r = f.getBoundingClientRect();"
+            " return [r.width, r.height]})")
+        assert len(sizes) >= 6 and all(w > 50 and h > 50 for w, h in sizes)
+        shot = tmp_path / "report.png"
+        assert driver.save_screenshot(str(shot)) and shot.stat().st_size > 10_000
+    finally:
+        driver.quit()
