@@ -1,0 +1,50 @@
+"""A solver we did not write, installed through its own entry point: discovery, a run through
+the same validation, capability refusal, and a broken plugin listed with its error."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+PLUGIN = Path(__file__).parent / "plugins" / "toy_solver"
+
+
+@pytest.fixture(scope="module")
+def env(tmp_path_factory):
+    target = tmp_path_factory.mktemp("site")
+    subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
+                    "--target", str(target), str(PLUGIN)], check=True, capture_output=True)
+    return {**os.environ, "PYTHONPATH": str(target)}
+
+
+def sphbench(env, *args):
+    return subprocess.run([sys.executable, "-m", "sphbench.cli", *args], env=env, capture_output=True, text=True)
+
+
+def test_discovery_and_broken_plugin_listed(env):
+    out = sphbench(env, "list", "solvers")
+    assert out.returncode == 0
+    lines = out.stdout.replace("\n", " ")
+    assert "toy" in lines and "0.0.1" in lines
+    assert "broken" in lines and "unavailable" in lines and "ModuleNotFoundError" in lines
+
+
+def test_the_toy_runs_the_same_validation(env, tmp_path):
+    out = sphbench(env, "run", "hydrostatic", "--solver", "toy", "--quiet", "--out", str(tmp_path),
+                   "--set", "resolution.particles_across=10", "--set", "time.end=0.5", "--set", "time.outputs=2")
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "hydrostatic on toy: completed" in out.stdout and list(tmp_path.glob("runs/hydrostatic/toy/*/results.nc"))
+
+
+def test_capability_refusal_names_what_is_missing(env, tmp_path):
+    out = sphbench(env, "run", "poiseuille", "--solver", "toy", "--quiet", "--out", str(tmp_path))
+    assert out.returncode == 2
+    assert "cannot run case 'poiseuille'" in out.stderr and "periodic" in out.stderr and "body force" in out.stderr
+    assert not (tmp_path / "runs").exists()
+
+
+def test_broken_plugin_refused_with_its_error(env, tmp_path):
+    out = sphbench(env, "run", "hydrostatic", "--solver", "broken", "--quiet", "--out", str(tmp_path))
+    assert out.returncode == 2 and "cannot be loaded" in out.stderr and "toy_solver.missing" in out.stderr
