@@ -126,6 +126,7 @@ def run_case(case: Case, solver_name: str = "reference", out: Path = Path("repor
     series = VtkSeries(run_dir / "vtk")
     status = "completed"
     n = scene.n_particles
+    frame = None
     wall0 = time.perf_counter()
     bar = _Progress(console, progress, f"{case.name} / {solver_name}", scene.end_time)
     try:
@@ -167,6 +168,8 @@ def run_case(case: Case, solver_name: str = "reference", out: Path = Path("repor
     finally:
         bar.close()
     st = solver.stats()
+    if frame is not None:
+        n = frame.positions.shape[0]  # a solver may seed its own particles (splishsplash does)
     evaluation = observer.result() if observer.times else None
     gate_results = gates_mod.evaluate(case["gates"], evaluation.metrics if evaluation else {})
     cost = {

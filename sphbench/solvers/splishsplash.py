@@ -1,0 +1,147 @@
+"""Adapter for SPlisHSPlasH (Bender et al.; PyPI ``pysplishsplash`` 2.19.0), the optional
+extra ``pip install -e '.[splishsplash]'``, registered through our own ``sphbench.solvers``
+entry point as a third party would.
+
+Scene mapping (``shared/peers/splishsplash.md`` has the field notes this follows):
+- tank: the shipped ``models/UnitBox.obj`` scaled to the container plus r = dx/2 on every
+  side, ``isWall``, inverted, with Akinci 2012 boundary particles (``boundaryHandlingMethod``
+  0; the default volume maps made fluid next to walls ~2x over-dense and blew up). Akinci
+  particles sit on the mesh surface, so the enlargement puts them where our first wall
+  particle layer is (dx/2 outside the wall); on the wall itself they expel the fluid;
+- fluid: one block that reproduces the scene's lattice particle for particle (radius dx/2);
+  the peers' notes start it 2.15 radii from the walls, which leaves ~20 % less fluid than
+  the scene (measured here: 3249 against 4000 particles, the column then 19 % lower);
+- EOS: WCSPH's Tait form with stiffness rho0 c0^2 / gamma and exponent gamma; DFSPH is
+  divergence-free and ignores c0;
+- viscosity: its "Standard" viscosity with coefficient ``solver.viscosity`` (default 0.01:
+  0.001 was unstable with WCSPH on a column at rest); our artificial alpha or nu have no
+  exact equivalent there;
+- time step: WCSPH a fixed acoustic step cfl dx / c0 (its own CFL ignores the sound speed);
+  DFSPH its CFL (factor 0.5, at most 5 ms);
+- gravity ramp: set each step; pressure in Pa (DFSPH stores p / rho^2 with the warm-start
+  factor: p = value rho^2 / (rho0 dt^2)).
+Options (``[solver]``): ``method`` = "wcsph" | "dfsph", ``viscosity``.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # spin-waiting OpenMP threads on a busy 2-core machine ran 10-40x slower
+ctypes.CDLL("libGLdispatch.so.0", mode=ctypes.RTLD_GLOBAL)  # before the import, or it segfaults in __glDispatchInit
+import pysplishsplash as sps  # noqa: E402
+
+from ..scene import Scene  # noqa: E402
+from .base import Capabilities, Frame, SolverError, Stats  # noqa: E402
+from .reference.physics import gravity_factor  # noqa: E402
+
+METHODS = {"wcsph": 0, "dfsph": 4}
+
+
+class SplishSplashSolver:
+    name = "splishsplash"
+    capabilities = Capabilities(
+        dimension=frozenset({3}), eos=frozenset({"tait"}), boundary=frozenset({"wall_particles"}),
+        viscosity=frozenset({"artificial", "seed", "morris"}), pressure_gradient=frozenset({"symmetric"}),
+        periodic=False, gravity_ramp=True, body_force=False)
+
+    def __init__(self, options: dict | None = None):
+        options = dict(options or {})
+        self.method = options.pop("method", "wcsph")
+        self.viscosity = float(options.pop("viscosity", 0.01))
+        if self.method not in METHODS:
+            raise SolverError(f"splishsplash solver.method must be one of {', '.join(METHODS)}, got {self.method!r}")
+        if options:
+            raise SolverError(f"splishsplash takes options method, viscosity; unknown: {', '.join(options)}")
+        self._stats = Stats(threads=int(os.environ.get("OMP_NUM_THREADS", os.cpu_count() or 1)))
+        self.base = None
+
+    def version(self) -> str:
+        return f"pysplishsplash 2.19.0 {self.method}"
+
+    def _scene_json(self, scene: Scene) -> dict:
+        r = 0.5 * scene.spacing
+        box = scene.container
+        eos = scene.physics.eos
+        g = scene.physics.gravity if scene.physics.gravity is not None else np.zeros(3)
+        # a block [start, end] is filled from start + 2r to end - 2r at spacing 2r: this one
+        # reproduces the scene's own lattice, particle for particle
+        lo = scene.positions.min(axis=0) - 2 * r
+        hi = scene.positions.max(axis=0) + 2 * r
+        data = Path(sys.prefix) / "bin" / "data"
+        conf = {"particleRadius": r, "simulationMethod": METHODS[self.method], "gravitation": list(map(float, g)),
+                "boundaryHandlingMethod": 0, "enableVTKExport": False, "enableZSort": False,
+                "particleAttributes": "density;velocity"}
+        if self.method == "wcsph":
+            conf.update(timeStepSize=scene.cfl * scene.spacing / eos.sound_speed, cflMethod=0,
+                        WCSPH={"stiffness": eos.rho0 * eos.sound_speed**2 / eos.exponent, "exponent": eos.exponent})
+        else:
+            conf.update(timeStepSize=0.001, cflMethod=1, cflFactor=0.5, cflMaxTimeStepSize=0.005)
+        return {
+            "Configuration": conf,
+            "Materials": [{"id": "Fluid", "density0": eos.rho0, "viscosityMethod": 1,
+                           "Standard viscosity": {"viscosity": self.viscosity}}],
+            "RigidBodies": [{"geometryFile": str(data / "models" / "UnitBox.obj"),
+                             "translation": list(map(float, 0.5 * (box.lo + box.hi))),
+                             "scale": list(map(float, box.hi - box.lo + 2 * r)), "isDynamic": False, "isWall": True,
+                             "mapInvert": True, "mapThickness": 0.0, "mapResolution": [20, 20, 20]}],
+            "FluidBlocks": [{"denseMode": 0, "start": list(map(float, lo)), "end": list(map(float, hi))}],
+        }
+
+    def start(self, scene: Scene) -> None:
+        self.scene = scene
+        self.work = Path(tempfile.mkdtemp(prefix="sphbench-splishsplash-"))
+        (self.work / "scene.json").write_text(json.dumps(self._scene_json(scene)))
+        tic = time.perf_counter()
+        self.base = sps.Exec.SimulatorBase()
+        self.base.init(sceneFile=str(self.work / "scene.json"), useGui=False, initialPause=False,
+                       outputDir=str(self.work / "out"), useCache=True, stopAt=1e-7, programName="sphbench")
+        self.base.initSimulation()
+        self.base.setValueFloat(self.base.STOP_AT, 1e-7)
+        self.base.runSimulation()  # boundary set-up (deferredInit) and one step; stepping before it segfaults
+        self.base.setValueFloat(self.base.STOP_AT, -1.0)
+        self.sim = sps.Simulation.getCurrent()
+        self.fm = self.sim.getFluidModel(0)
+        self.tm = sps.TimeManager.getCurrent()
+        self._stats.compile_s = time.perf_counter() - tic
+        if self.fm.numActiveParticles() == 0:
+            raise SolverError("splishsplash created no fluid particles (scene mapping failed)")
+
+    def advance(self, t: float) -> Frame:
+        tic = time.perf_counter()
+        g = self.scene.physics.gravity
+        while self.tm.getTime() < t - 1e-12:
+            if g is not None and self.scene.physics.gravity_ramp > 0:
+                f = gravity_factor(self.tm.getTime(), self.scene.physics.gravity_ramp)
+                self.sim.setVec3ValueReal(self.sim.GRAVITATION, [float(c * f) for c in g])
+            self.base.timeStepNoGUI()
+            self._stats.steps += 1
+        self._stats.stepping_s += time.perf_counter() - tic
+        return self.frame()
+
+    def frame(self) -> Frame:
+        n = self.fm.numActiveParticles()
+
+        def field(name):
+            return np.array(self.fm.getFieldBuffer(name), dtype=np.float64)[:n]
+
+        order = np.argsort(field("id").astype(np.int64).ravel(), kind="stable")  # Z-sort may reorder storage
+        rho = field("density").ravel()[order]
+        names = {self.fm.getField(i).name for i in range(self.fm.numberOfFields())}
+        if "pressure" in names:
+            p = field("pressure").ravel()[order]
+        else:  # DFSPH: p / rho^2 with the warm-start factor (peers/splishsplash.md)
+            dt = self.tm.getTimeStepSize()
+            p = field("p / rho^2").ravel()[order] * rho**2 / (self.scene.physics.eos.rho0 * dt * dt)
+        return Frame(float(self.tm.getTime()), field("position")[order], field("velocity")[order], rho, p)
+
+    def stats(self) -> Stats:
+        return self._stats

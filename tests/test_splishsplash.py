@@ -1,0 +1,48 @@
+"""The SPlisHSPlasH adapter, where the extra is installed (.ci/run installs it)."""
+
+import importlib.util
+
+import numpy as np
+import pytest
+
+from sphbench import case as case_mod, solvers
+from sphbench.runner import run_case
+from sphbench.solvers import SolverError
+
+pytestmark = pytest.mark.skipif(importlib.util.find_spec("pysplishsplash") is None,
+                                reason="the splishsplash extra is not installed: pip install -e '.[splishsplash]'")
+
+COLUMN = ["dimension=3", "resolution.particles_across=10", "geometry.depth=0.8", "time.end=1.0",
+          "physics.gravity_ramp=0.5", "time.outputs=5", "solver.method=dfsph"]
+
+
+def test_registered_through_our_entry_point():
+    entry = {e.name: e for e in solvers.available()}["splishsplash"]
+    assert entry.error is None and entry.target == "sphbench.solvers.splishsplash:SplishSplashSolver"
+
+
+def test_short_3d_column_is_roughly_hydrostatic(tmp_path):
+    out = run_case(case_mod.load("hydrostatic", COLUMN), "splishsplash", tmp_path, progress=False)
+    m = out.evaluation.metrics
+    assert out.completed and out.cost["n_particles"] == 10 * 10 * 8  # the scene's own lattice
+    assert m["pressure_rel_l2"] < 0.3, m            # loose: 10 particles over the column, 1 s
+    assert abs(m["column_height_error"]) < 0.15   # 1.5 particle spacings at 10 across (max y sees one particle)
+
+
+@pytest.mark.parametrize("over,words", [(["dimension=2"], "dimension 2"),
+                                        (["physics.boundary.kind=penalty", "dimension=3"], "boundary 'penalty'")])
+def test_refuses_what_it_cannot_model(over, words, tmp_path):
+    with pytest.raises(SolverError, match=words):
+        run_case(case_mod.load("hydrostatic", over), "splishsplash", tmp_path, progress=False)
+
+
+def test_refuses_periodic_body_force_case(tmp_path):
+    with pytest.raises(SolverError, match="periodic") as e:
+        run_case(case_mod.load("poiseuille", ["dimension=3"]), "splishsplash", tmp_path, progress=False)
+    assert "body force" in str(e.value)
+
+
+def test_unknown_method_is_refused():
+    from sphbench.solvers.splishsplash import SplishSplashSolver
+    with pytest.raises(SolverError, match="solver.method must be one of wcsph, dfsph"):
+        SplishSplashSolver({"method": "sph"})
