@@ -2,6 +2,7 @@
 the same validation, capability refusal, and a broken plugin listed with its error."""
 
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -14,8 +15,10 @@ PLUGIN = Path(__file__).parent / "plugins" / "toy_solver"
 @pytest.fixture(scope="module")
 def env(tmp_path_factory):
     target = tmp_path_factory.mktemp("site")
+    source = tmp_path_factory.mktemp("src") / "toy_solver"
+    shutil.copytree(PLUGIN, source)  # build a copy: pip leaves build/ and egg-info beside the sources
     subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
-                    "--target", str(target), str(PLUGIN)], check=True, capture_output=True)
+                    "--target", str(target), str(source)], check=True, capture_output=True)
     return {**os.environ, "PYTHONPATH": str(target)}
 
 
