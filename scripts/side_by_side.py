@@ -31,7 +31,7 @@ def main() -> None:
                                                   "resolution.support_ratio": 2.0})]
     table = Table("case", "solver", "error metric", "value", "wall s", "steps", "particles", "particle-steps/s",
                   "wall s / sim s", "threads", "status", title="side by side (one process, one after the other)")
-    console = Console()
+    console = Console(width=200)
     for name, metric, over in cases:
         for solver, opts in SOLVERS:
             c = case_mod.load(name, {**over, **opts})

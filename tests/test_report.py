@@ -10,6 +10,7 @@ import pytest
 from sphbench import case as case_mod, cli
 from sphbench.report import build
 from sphbench.runner import run_case
+from sphbench.stability import stability_map
 
 SHORT = {
     "hydrostatic": ["resolution.particles_across=10", "time.end=0.4", "time.outputs=4", "physics.gravity_ramp=0.2"],
@@ -26,6 +27,7 @@ def page(tmp_path_factory):
     for name, over in SHORT.items():
         run_case(case_mod.load(name, over), "reference", out, progress=False)
     run_case(case_mod.load("hydrostatic", SHORT["hydrostatic"] + ["time.cfl=8.0"]), "reference", out, progress=False)
+    stability_map("hydrostatic", ["time.cfl=0.25,8.0"], out=out, progress=False, fixed=SHORT["hydrostatic"])
     tic = time.perf_counter()
     path = build(out, title="test report")
     return path, time.perf_counter() - tic
@@ -40,6 +42,7 @@ def test_page_is_self_contained_with_every_case(page):
     assert "<script" not in text and not re.search(r'(src|href)="https?:', text)
     assert text.count("<svg") >= 5 and "data:image/png;base64," in text
     assert 'id="failed"' in text and "unstable: particles left the domain" in text
+    assert 'id="stability"' in text and "#cfc" in text and "#fcc" in text   # a stable and an unstable cell
 
 
 def test_cli_report_needs_runs(tmp_path, capsys):

@@ -46,3 +46,12 @@ def test_unknown_method_is_refused():
     from sphbench.solvers.splishsplash import SplishSplashSolver
     with pytest.raises(SolverError, match="solver.method must be one of wcsph, dfsph"):
         SplishSplashSolver({"method": "sph"})
+
+
+def test_two_simulations_in_one_process(tmp_path):
+    """SPlisHSPlasH holds one simulation per process; the second run must start from t = 0."""
+    short = [c for c in COLUMN if not c.startswith("time.")] + ["time.end=0.2", "time.outputs=2"]
+    for method in ("wcsph", "dfsph"):
+        out = run_case(case_mod.load("hydrostatic", short + [f"solver.method={method}"]), "splishsplash", tmp_path,
+                       progress=False)
+        assert out.completed and out.cost["steps"] > 10 and out.evaluation.times[-1] == pytest.approx(0.2, abs=0.01)

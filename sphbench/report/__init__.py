@@ -4,7 +4,8 @@ Inline CSS and figures (SVG, PNG as data URIs), no network, no JavaScript. A hea
 version, commit, machine, date and the gate summary linking to each case; per case its
 description, gate table, key figure against its reference, a metric over time and a
 particle snapshot of the last frame; across runs, error against spacing with the fitted
-order and wall time against error (Pareto front); failed and unstable runs with reasons.
+order and wall time against error (Pareto front); failed and unstable runs with reasons;
+the stability maps of ``sphbench stability`` as coloured grids.
 """
 
 from __future__ import annotations
@@ -173,6 +174,35 @@ def _across_runs(runs: list[Run]) -> str:
     return '<h3>across runs</h3><div class="figs">' + "".join(figs) + "</div>" if figs else ""
 
 
+def _stability_maps(out: Path) -> str:
+    """Every stored stability map as a coloured grid (green stable with its error, red
+    unstable with the failure time, amber failed)."""
+    parts = []
+    for path in sorted(Path(out).glob("stability/*.nc")):
+        with xr.open_dataset(path) as ds:
+            ds = ds.load()
+        dims = list(ds["verdict"].dims)
+        rows = ds[dims[0]].values
+        cols = ds[dims[1]].values if len(dims) == 2 else [""]
+        head = "".join(f"<th>{_esc(c)}</th>" for c in cols)
+        body = []
+        for i, r in enumerate(rows):
+            cells = []
+            for j in range(len(cols)):
+                idx = (i, j) if len(dims) == 2 else (i,)
+                v = str(ds["verdict"].values[idx])
+                text = (f"{ds['error'].values[idx]:.3g}" if v == "stable" else
+                        f"t = {ds['failure_time'].values[idx]:.3g} s" if v == "unstable" else "failed")
+                color = {"stable": "#cfc", "unstable": "#fcc"}.get(v, "#fe9")
+                cells.append(f'<td style="background:{color}">{v}<br>{text}</td>')
+            body.append(f"<tr><th>{_esc(r)}</th>{''.join(cells)}</tr>")
+        corner = f"{dims[0]} \\ {dims[1]}" if len(dims) == 2 else dims[0]
+        parts.append(f"<h3>{_esc(ds.attrs.get('case', ''))} on {_esc(ds.attrs.get('solver', ''))}"
+                     f" ({_esc(ds.attrs.get('fixed', ''))}; stable cells show {_esc(ds.attrs.get('error_metric', ''))})</h3>"
+                     f"<table><tr><th>{_esc(corner)}</th>{head}</tr>{''.join(body)}</table>")
+    return '<h2 id="stability">stability maps</h2>' + "".join(parts) if parts else ""
+
+
 def build(out: Path, title: str | None = None) -> Path:
     """Write ``<out>/index.html`` atomically and return its path."""
     runs = load_runs(out)
@@ -197,6 +227,7 @@ def build(out: Path, title: str | None = None) -> Path:
         body.append(f'<h2 id="failed">failed and unstable runs</h2><table><tr><th>case</th><th>solver</th><th>run</th>'
                     f"<th>status</th></tr>{bad_rows}</table>")
     body += [_case_section(c, rs) for c, rs in by_case.items()]
+    body.append(_stability_maps(out))
     page = (f"<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>{_esc(title or 'sphbench report')}</title>"
             f"<style>{CSS}</style></head><body>{''.join(body)}</body></html>")
     Path(out).mkdir(parents=True, exist_ok=True)

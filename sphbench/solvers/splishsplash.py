@@ -44,6 +44,7 @@ from .base import Capabilities, Frame, SolverError, Stats  # noqa: E402
 from .reference.physics import gravity_factor  # noqa: E402
 
 METHODS = {"wcsph": 0, "dfsph": 4}
+_LIVE: list = []  # SPlisHSPlasH keeps one simulation per process: the previous one is cleaned up at start
 
 
 class SplishSplashSolver:
@@ -101,7 +102,10 @@ class SplishSplashSolver:
         self.work = Path(tempfile.mkdtemp(prefix="sphbench-splishsplash-"))
         (self.work / "scene.json").write_text(json.dumps(self._scene_json(scene)))
         tic = time.perf_counter()
+        while _LIVE:
+            _LIVE.pop().cleanup()
         self.base = sps.Exec.SimulatorBase()
+        _LIVE.append(self.base)
         self.base.init(sceneFile=str(self.work / "scene.json"), useGui=False, initialPause=False,
                        outputDir=str(self.work / "out"), useCache=True, stopAt=1e-7, programName="sphbench")
         self.base.initSimulation()
@@ -111,6 +115,7 @@ class SplishSplashSolver:
         self.sim = sps.Simulation.getCurrent()
         self.fm = self.sim.getFluidModel(0)
         self.tm = sps.TimeManager.getCurrent()
+        self.tm.setTime(0.0)  # the time manager is a singleton: it still holds the last run's time
         self._stats.compile_s = time.perf_counter() - tic
         if self.fm.numActiveParticles() == 0:
             raise SolverError("splishsplash created no fluid particles (scene mapping failed)")
