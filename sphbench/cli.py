@@ -198,6 +198,8 @@ def _sweep(args, console: Console) -> int:
 def _list(what: str, console: Console) -> int:
     if what == "cases":
         table = Table("name", "kind", "tags", "description")
+        for col in table.columns:
+            col.overflow = "fold"  # never cut an error or a name at the terminal's width
         for name in case_mod.case_names():
             try:
                 c = case_mod.load(name)
@@ -206,6 +208,8 @@ def _list(what: str, console: Console) -> int:
                 table.add_row(name, "?", "", f"[red]invalid: {e}[/red]")
     else:
         table = Table("name", "version", "status", "can model")
+        for col in table.columns:
+            col.overflow = "fold"
         for entry in solvers.available():
             if entry.cls is None:
                 table.add_row(entry.name, "-", f"[red]unavailable[/red]: {entry.error}", "")

@@ -16,7 +16,8 @@ particles that take part in the density sum, whose pressure is extrapolated from
 velocity (their eqs. 22-23), which gives no-slip. ``slip`` chooses, for every viscosity
 kind: ``no_slip`` uses that mirrored velocity in all viscous terms; ``free_slip`` drops the
 physical viscosity (seed, Morris) at walls and lets the artificial viscosity see only the
-particle's approach along the nearest wall's normal (from the SDF), against a static wall.
+particle's approach along the normal of the wall the neighbour belongs to (from the SDF at
+the wall particle), against a static wall.
 Free slip is the right model where the real boundary layer is far thinner than a particle
 (water dam breaks: ~0.4 mm against 57 mm columns); there the artificial viscosity (a
 numerical stabiliser, alpha h c0 / 8 ~ 1e-2 m^2/s, 1e4 x water) must not become wall
@@ -178,9 +179,6 @@ def force_pass(t, x, v, vb, wall, rho, p, nbr, count, period, fp, ip, gravity, b
             if dim == 3:
                 a2 += body[2]
         pi_r2 = p[i] / (rho[i] * rho[i])
-        phi, w_axis, sign = box_container_sdf(x[i], lo, hi, walled)
-        if w_axis < 0:
-            w_axis = 1  # no wall at all (fully periodic): never used, wall[j] is never true
         for c in range(count[i]):
             j = nbr[i, c]
             x0 = min_image(x[i, 0] - x[j, 0], period[0])
@@ -201,8 +199,9 @@ def force_pass(t, x, v, vb, wall, rho, p, nbr, count, period, fp, ip, gravity, b
             visc = ip[VISC_KIND]
             vdotx = v0 * x0 + v1 * x1 + v2 * x2
             if wall[j] and not ip[NO_SLIP]:  # free slip (module doc)
-                if visc == VISC_ARTIFICIAL:  # wall-normal approach of i only, against a static wall
-                    vdotx = v[i, w_axis] * (x0 if w_axis == 0 else (x1 if w_axis == 1 else x2))
+                if visc == VISC_ARTIFICIAL:  # approach of i along the normal of j's wall, a static wall
+                    j_axis = box_container_sdf(x[j], lo, hi, walled)[1]
+                    vdotx = v[i, j_axis] * (x0 if j_axis == 0 else (x1 if j_axis == 1 else x2))
                 else:
                     visc = VISC_NONE
             if visc == VISC_ARTIFICIAL and vdotx < 0.0:  # Monaghan 1992 artificial viscosity (beta = 0)
@@ -222,6 +221,7 @@ def force_pass(t, x, v, vb, wall, rho, p, nbr, count, period, fp, ip, gravity, b
                 a0 -= lap * v0
                 a1 -= lap * v1
                 a2 -= lap * v2
+        phi, w_axis, sign = box_container_sdf(x[i], lo, hi, walled)
         if ip[PENALTY] and phi < fp[RP]:  # seed eq. 17 per unit mass: k_s (r_i - phi) grad(phi)
             pen = fp[KS] * (fp[RP] - phi) * sign
             if w_axis == 0:

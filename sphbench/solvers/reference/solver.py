@@ -17,6 +17,18 @@ _LIMITERS = ("acoustic", "force", "viscous", "output")
 _CHUNK = 2000  # steps per compiled call: bounds the dt log, keeps Ctrl-C responsive
 
 
+def rest_mass(kernel: str, dim: int, dx: float, h: float, rho0: float) -> float:
+    """Particle mass that gives the scene's lattice (spacing dx) the summation density rho0
+    exactly: rho0 / sum_j W(|x_j|) over the lattice. With m = rho0 dx^d a kernel whose lattice
+    sum is 1 + e starts the fluid at p ~ rho0 c0^2 e: 3 kPa for Wendland C2 at h/dx = 3 in 2D
+    (e = 0.005, c0 = 25), three times the dam break's hydrostatic pressure, and 21 kPa at
+    h/dx = 2 in 3D (e = 0.034), which doubled the 3D surge speed."""
+    m = int(np.ceil(h / dx)) + 1
+    g = np.arange(-m, m + 1) * dx
+    pts = np.stack(np.meshgrid(*[g] * dim, indexing="ij"), axis=-1).reshape(-1, dim)
+    return rho0 / float(np.sum(kernels.get(kernel, dim).w(np.sqrt(np.sum(pts**2, axis=1)), h)))
+
+
 class ReferenceSolver:
     """Weakly compressible SPH of the seed note (see ``physics`` for equations and choices).
 
@@ -53,7 +65,8 @@ class ReferenceSolver:
         self.fp = np.zeros(ph.N_FLOAT)
         self.ip = np.zeros(ph.N_INT, dtype=np.int64)
         fp, ip = self.fp, self.ip
-        fp[ph.H], fp[ph.DX], fp[ph.MASS] = scene.support_radius, scene.spacing, scene.mass
+        fp[ph.H], fp[ph.DX] = scene.support_radius, scene.spacing
+        fp[ph.MASS] = rest_mass(p.kernels["density"], d, scene.spacing, scene.support_radius, eos.rho0)
         fp[ph.RHO0], fp[ph.C0], fp[ph.GAMMA] = eos.rho0, eos.sound_speed, eos.exponent
         fp[ph.RP] = 0.5 * scene.spacing  # particle radius r_i of seed eq. 17
         # default k_s: a wall as stiff as the fluid, a ~ c0^2 * depth / dx^2 (module doc of physics)
