@@ -99,27 +99,17 @@ def _report(args, console: Console) -> int:
 
 
 def _stability(args, console: Console) -> int:
-    from .stability import stability_map
+    from .stability import grid, stability_map
 
     if any("," in o.partition("=")[2] and "[" not in o for o in args.overrides):
         raise CaseError("stability --set takes one value; list values with --vary")
     ds = stability_map(args.case, args.vary, args.solver, args.out, console, not args.quiet,
                        fixed=args.overrides, max_wall=args.max_wall)
-    dims = list(ds["verdict"].dims)
-    rows = ds[dims[0]].values
-    cols = ds[dims[1]].values if len(dims) == 2 else ["-"]
-    table = Table(f"{dims[0]} \\ {dims[1] if len(dims) == 2 else ''}", *map(str, cols),
-                  title=f"stability of {args.case} on {args.solver} (stable: {ds.attrs['error_metric']})")
+    corner, cols, rows = grid(ds)
+    table = Table(corner, *cols, title=f"stability of {args.case} on {args.solver} (stable: {ds.attrs['error_metric']})")
     style = {"stable": "green", "unstable": "red", "failed": "yellow"}
-    for i, r in enumerate(rows):
-        cells = []
-        for j in range(len(cols)):
-            idx = (i, j) if len(dims) == 2 else (i,)
-            v = str(ds["verdict"].values[idx])
-            detail = (f"{ds['error'].values[idx]:.3g}" if v == "stable" else
-                      f"t={ds['failure_time'].values[idx]:.3g} s" if v == "unstable" else "budget/failed")
-            cells.append(f"[{style[v]}]{v}[/{style[v]}] {detail}")
-        table.add_row(str(r), *cells)
+    for label, cells in rows:
+        table.add_row(label, *[f"[{style[v]}]{v}[/{style[v]}] {detail}" for v, detail in cells])
     console.print(table)
     console.print(f"map: {ds.attrs['path']}")
     return EXIT_OK

@@ -67,3 +67,20 @@ def stability_map(name: str, varies: list[str], solver: str = "reference", out: 
     folder.mkdir(parents=True, exist_ok=True)
     ds.attrs["path"] = str(write_atomic(ds, folder / f"{name}-{digest}.nc"))
     return ds
+
+
+def grid(ds: xr.Dataset) -> tuple[str, list[str], list[tuple[str, list[tuple[str, str]]]]]:
+    """A map as (corner label, column labels, rows of (row label, [(verdict, detail)]))."""
+    dims = list(ds["verdict"].dims)
+    cols = [str(c) for c in ds[dims[1]].values] if len(dims) == 2 else [""]
+    rows = []
+    for i, r in enumerate(ds[dims[0]].values):
+        cells = []
+        for j in range(len(cols)):
+            idx = (i, j) if len(dims) == 2 else (i,)
+            v = str(ds["verdict"].values[idx])
+            detail = (f"{ds['error'].values[idx]:.3g}" if v == "stable" else
+                      f"t = {ds['failure_time'].values[idx]:.3g} s" if v == "unstable" else "budget/failed")
+            cells.append((v, detail))
+        rows.append((str(r), cells))
+    return (f"{dims[0]} \\ {dims[1]}" if len(dims) == 2 else dims[0]), cols, rows

@@ -24,6 +24,7 @@ import xarray as xr
 
 from .. import __version__
 from ..results import git_commit, machine
+from ..stability import grid
 from ..sweep import fitted_order
 from . import figures
 
@@ -181,22 +182,12 @@ def _stability_maps(out: Path) -> str:
     for path in sorted(Path(out).glob("stability/*.nc")):
         with xr.open_dataset(path) as ds:
             ds = ds.load()
-        dims = list(ds["verdict"].dims)
-        rows = ds[dims[0]].values
-        cols = ds[dims[1]].values if len(dims) == 2 else [""]
+        corner, cols, rows = grid(ds)
         head = "".join(f"<th>{_esc(c)}</th>" for c in cols)
-        body = []
-        for i, r in enumerate(rows):
-            cells = []
-            for j in range(len(cols)):
-                idx = (i, j) if len(dims) == 2 else (i,)
-                v = str(ds["verdict"].values[idx])
-                text = (f"{ds['error'].values[idx]:.3g}" if v == "stable" else
-                        f"t = {ds['failure_time'].values[idx]:.3g} s" if v == "unstable" else "failed")
-                color = {"stable": "#cfc", "unstable": "#fcc"}.get(v, "#fe9")
-                cells.append(f'<td style="background:{color}">{v}<br>{text}</td>')
-            body.append(f"<tr><th>{_esc(r)}</th>{''.join(cells)}</tr>")
-        corner = f"{dims[0]} \\ {dims[1]}" if len(dims) == 2 else dims[0]
+        color = {"stable": "#cfc", "unstable": "#fcc", "failed": "#fe9"}
+        body = [f"<tr><th>{_esc(label)}</th>" + "".join(
+            f'<td style="background:{color[v]}">{v}<br>{_esc(detail)}</td>' for v, detail in cells) + "</tr>"
+            for label, cells in rows]
         parts.append(f"<h3>{_esc(ds.attrs.get('case', ''))} on {_esc(ds.attrs.get('solver', ''))}"
                      f" ({_esc(ds.attrs.get('fixed', ''))}; stable cells show {_esc(ds.attrs.get('error_metric', ''))})</h3>"
                      f"<table><tr><th>{_esc(corner)}</th>{head}</tr>{''.join(body)}</table>")
