@@ -13,11 +13,12 @@ Scene mapping (``shared/peers/splishsplash.md`` has the field notes this follows
   the scene (measured here: 3249 against 4000 particles, the column then 19 % lower);
 - EOS: WCSPH's Tait form with stiffness rho0 c0^2 / gamma and exponent gamma; DFSPH is
   divergence-free and ignores c0;
-- viscosity: its "Standard" viscosity with coefficient ``solver.viscosity`` (default 0.01:
-  0.001 was unstable with WCSPH on a column at rest); our artificial alpha or nu have no
-  exact equivalent there;
+- viscosity: its "Standard" viscosity with coefficient ``solver.viscosity`` (default 0.01
+  m^2/s, the peers' stable value for a 0.5 m column; 0.001 was unstable). It does not
+  scale with the scene: at the 5.7 cm dam-break column it is a Re ~ 6 flow, and mapping our
+  artificial alpha to its equivalent shear viscosity made the resting column unstable;
 - time step: WCSPH a fixed acoustic step cfl dx / c0 (its own CFL ignores the sound speed);
-  DFSPH its CFL (factor 0.5, at most 5 ms);
+  DFSPH its CFL (factor 0.5, at most 10 of those acoustic steps);
 - gravity ramp: set each step; pressure in Pa (DFSPH stores p / rho^2 with the warm-start
   factor: p = value rho^2 / (rho0 dt^2)).
 Options (``[solver]``): ``method`` = "wcsph" | "dfsph", ``viscosity``.
@@ -85,7 +86,10 @@ class SplishSplashSolver:
             conf.update(timeStepSize=scene.cfl * scene.spacing / eos.sound_speed, cflMethod=0,
                         WCSPH={"stiffness": eos.rho0 * eos.sound_speed**2 / eos.exponent, "exponent": eos.exponent})
         else:
-            conf.update(timeStepSize=0.001, cflMethod=1, cflFactor=0.5, cflMaxTimeStepSize=0.005)
+            # its CFL on flow speed alone allows 5 ms steps from rest, which expelled a thin 3D dam
+            # break's particles in one step; cap at 10 acoustic steps of our cfl
+            cap = 10 * scene.cfl * scene.spacing / eos.sound_speed
+            conf.update(timeStepSize=cap / 10, cflMethod=1, cflFactor=0.5, cflMaxTimeStepSize=cap)
         return {
             "Configuration": conf,
             "Materials": [{"id": "Fluid", "density0": eos.rho0, "viscosityMethod": 1,
