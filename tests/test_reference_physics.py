@@ -54,3 +54,18 @@ def test_gravity_accelerates_a_free_periodic_box(make_periodic_scene):
 def test_unknown_option_refused():
     with pytest.raises(SolverError, match="takes no options"):
         ReferenceSolver({"turbo": True})
+
+
+def test_morris_viscosity_decays_a_shear_wave_at_the_physical_rate(make_periodic_scene):
+    """Morris et al. 1997 eq. 8 on a lattice decays u = sin(2 pi y) as exp(-nu k^2 t) within 0.4%.
+
+    Fails with Morris's published regulariser eta^2 = 0.01 h_s^2 (1.1% slow at h/dx = 3), the
+    resolution-independent bias that capped the Poiseuille convergence order.
+    """
+    nu, t = 1e-2, 0.5
+    scene = make_periodic_scene(n_across=48, viscosity=Viscosity("morris", nu=nu), velocities=shear,
+                                end=t, kernels={"density": "cubic", "pressure": "cubic", "viscosity": "viscosity"})
+    _, f = run(scene, t)
+    decay = np.sum(f.velocities**2) / np.sum(shear(scene.positions) ** 2)
+    rate = -np.log(decay) / (2 * (2 * np.pi) ** 2 * t)
+    assert rate == pytest.approx(nu, rel=0.004)

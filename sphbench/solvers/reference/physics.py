@@ -158,10 +158,12 @@ def force_pass(t, x, v, vb, wall, rho, p, nbr, count, period, fp, ip, gravity, b
     h, m, c0, nu, alpha = fp[H], fp[MASS], fp[C0], fp[NU], fp[ALPHA]
     kp, kv = ip[K_PRES], ip[K_VISC]
     gfac = gravity_factor(t, fp[RAMP])
-    # eta^2 = 0.01 h_s^2 of Monaghan 1992 and Morris et al. 1997, whose h_s is the smoothing
-    # length, half our support radius h: 0.01 h^2 would bias the Morris Laplacian 5% low
-    # (Wendland C2, h/dx = 3; measured on the lattice of the kernels case)
+    # eta^2 = 0.01 h_s^2 of Monaghan 1992 (h_s, the smoothing length, is half our support h)
     eps = 0.0025 * h * h
+    # Morris et al. 1997 use the same eta, which leaves their viscous operator 0.8% weak at every
+    # resolution (cubic, h/dx = 3, lattice sum): a floor that stops convergence at fixed h/dx.
+    # Particles keep r >~ dx apart, so eta only guards r -> 0 and can be 25x smaller.
+    eps_morris = 0.0001 * h * h
     for i in prange(n):
         a0 = a1 = a2 = 0.0
         if wall[i]:
@@ -208,7 +210,7 @@ def force_pass(t, x, v, vb, wall, rho, p, nbr, count, period, fp, ip, gravity, b
                 mu = h * vdotx / (r2 + eps)
                 coef += m * alpha * c0 * mu / (0.5 * (rho[i] + rho[j]))
             if visc == VISC_MORRIS:  # Morris et al. 1997 eq. 8, mu = rho nu: (mu_i + mu_j)/(rho_i rho_j) = nu (1/rho_i + 1/rho_j)
-                mc = m * nu * (1.0 / rho[i] + 1.0 / rho[j]) * r * dw_r * r / (r2 + eps)
+                mc = m * nu * (1.0 / rho[i] + 1.0 / rho[j]) * r * dw_r * r / (r2 + eps_morris)
                 a0 += mc * v0
                 a1 += mc * v1
                 a2 += mc * v2
