@@ -1,8 +1,8 @@
 """Run one case on one solver: build the scene, step to every output, observe, write results.
 
 The run is advanced in chunks sized to take about a quarter second of wall time each, so
-the progress bar moves and a blow-up is seen promptly; a frame the ``watchdog`` rejects (or
-a solver that raises ``SolverBlewUp``) ends the run as
+the progress bar moves and a blow-up is seen promptly; a frame the ``watchdog`` or the
+``KineticEnergyWatch`` rejects (or a solver that raises ``SolverBlewUp``) ends the run as
 ``unstable: <reason> at t = <time>``, with everything observed so far still written.
 """
 
@@ -66,6 +66,35 @@ def watchdog(frame, scene) -> str | None:
     return None
 
 
+REST_SPEED_FLOOR = 1e-3  # rms speed / velocity scale below which a resting flow counts as still
+
+
+class KineticEnergyWatch:
+    """Kinetic energy growing in a flow that should be at rest (``scene.at_rest_after``).
+
+    Tracks the specific kinetic energy e = mean(|v|^2) / 2 from ``at_rest_after`` on; a frame
+    whose e exceeds ``ke_growth`` x its minimum since then, and whose rms speed is above
+    REST_SPEED_FLOOR x the velocity scale, is unstable. The floor keeps round-off level
+    jitter of a settled column (e ~ 1e-7 m^2/s^2) from counting as growth.
+    """
+
+    def __init__(self, scene):
+        self.after = scene.at_rest_after
+        self.growth = scene.ke_growth
+        self.floor = 0.5 * (REST_SPEED_FLOOR * velocity_scale(scene)) ** 2
+        self.minimum = math.inf
+
+    def __call__(self, frame) -> str | None:
+        if self.after is None or frame.time < self.after:
+            return None
+        e = 0.5 * float(np.mean(np.sum(frame.velocities**2, axis=1)))
+        self.minimum = min(self.minimum, e)
+        if e > self.floor and e > self.growth * self.minimum:
+            return (f"kinetic energy {e:.3g} J/kg grew {e / self.minimum:.3g} x above its minimum "
+                    f"since t = {self.after:g} s (at rest from then)")
+        return None
+
+
 def velocity_scale(scene) -> float:
     """The scene's own scale, else sqrt(|g| H) with H the initial height of the fluid."""
     if scene.velocity_scale > 0:
@@ -127,6 +156,7 @@ def run_case(case: Case, solver_name: str = "reference", out: Path = Path("repor
     status = "completed"
     n = scene.n_particles
     frame = None
+    at_rest = KineticEnergyWatch(scene)
     wall0 = time.perf_counter()
     bar = _Progress(console, progress, f"{case.name} / {solver_name}", scene.end_time)
     try:
@@ -146,7 +176,7 @@ def run_case(case: Case, solver_name: str = "reference", out: Path = Path("repor
                 frame = solver.advance(target)
                 elapsed = time.perf_counter() - tic
                 t = target
-                reason = watchdog(frame, scene)
+                reason = watchdog(frame, scene) or at_rest(frame)
                 if reason:
                     raise SolverBlewUp(reason, frame.time)
                 chunk *= min(2.0, max(0.5, _CHUNK_WALL / max(elapsed, 1e-6)))

@@ -66,6 +66,8 @@ class Scene:
     sample_times: np.ndarray = field(default_factory=lambda: np.empty(0))  # observed only
     velocity_scale: float = 0.0  # m/s; the watchdog's speed reference (0: sqrt(g H) from the fluid)
     max_speed_factor: float = 10.0
+    at_rest_after: float | None = None  # s; kinetic energy may not grow after this (None: not checked)
+    ke_growth: float = 10.0
 
     def observation_times(self) -> tuple[np.ndarray, np.ndarray]:
         """All times a validation observes, and which of them are outputs."""

@@ -1,10 +1,12 @@
 """Each watchdog trigger fires on a synthetic frame; a healthy frame passes."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from sphbench import case as case_mod
-from sphbench.runner import watchdog
+from sphbench.runner import KineticEnergyWatch, velocity_scale, watchdog
 from sphbench.solvers import Frame
 from sphbench.validations import hydrostatic
 
@@ -45,3 +47,41 @@ def test_one_dilute_spray_particle_is_tolerated_a_dilute_bulk_is_not(scene):
     f = frame(scene)
     f.density[: scene.n_particles // 10] = 400.0
     assert "density ratio" in watchdog(f, scene)
+
+
+def resting_scene(scene, after=1.0):
+    return dataclasses.replace(scene, at_rest_after=after, ke_growth=10.0)
+
+
+def moving(scene, t, speed):
+    f = frame(scene)
+    f.time = t
+    f.velocities[:, 0] = speed
+    return f
+
+
+def test_kinetic_energy_growing_in_a_resting_flow_trips(scene):
+    watch = KineticEnergyWatch(resting_scene(scene))
+    u = velocity_scale(scene)
+    assert watch(moving(scene, 0.5, 0.1 * u)) is None       # before at_rest_after: not watched
+    assert watch(moving(scene, 1.1, 0.002 * u)) is None     # the minimum since then
+    assert watch(moving(scene, 1.2, 0.006 * u)) is None     # 9x: within the growth factor
+    assert "kinetic energy" in watch(moving(scene, 1.3, 0.007 * u))  # 12x
+
+
+def test_kinetic_energy_growth_below_the_rest_floor_is_jitter(scene):
+    watch = KineticEnergyWatch(resting_scene(scene))
+    u = velocity_scale(scene)
+    assert watch(moving(scene, 1.1, 1e-5 * u)) is None
+    assert watch(moving(scene, 1.2, 0.9e-3 * u)) is None     # 8100x, but still below the floor
+
+
+def test_a_case_not_declared_at_rest_is_not_watched(scene):
+    watch = KineticEnergyWatch(scene)
+    assert watch(moving(scene, 1.1, 0.0)) is None
+    assert watch(moving(scene, 1.2, velocity_scale(scene))) is None
+
+
+def test_the_hydrostatic_case_declares_rest_after_its_gravity_ramp():
+    c = case_mod.load("hydrostatic")
+    assert c["stability.at_rest_after"] >= c["physics.gravity_ramp"]

@@ -63,6 +63,7 @@ def block_in_box_scene(case: Case, fluid_hi: np.ndarray, dx: float) -> Scene:
         period=np.zeros(d), physics=phys, end_time=case["time.end"], cfl=case["time.cfl"],
         output_times=output_times(case), sample_times=sample_times(case),
         max_speed_factor=case["stability.max_speed_factor"],
+        at_rest_after=case["stability.at_rest_after"], ke_growth=case["stability.ke_growth"],
     )
 
 

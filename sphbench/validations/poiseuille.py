@@ -74,6 +74,7 @@ def build_scene(case: Case) -> Scene:
         output_times=common.output_times(case), sample_times=common.sample_times(case),
         velocity_scale=analytic.poiseuille_peak(phys.body_force[0], phys.viscosity.nu, L),
         max_speed_factor=case["stability.max_speed_factor"],
+        at_rest_after=case["stability.at_rest_after"], ke_growth=case["stability.ke_growth"],
     )
 
 
