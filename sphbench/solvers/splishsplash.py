@@ -3,22 +3,27 @@ extra ``pip install -e '.[splishsplash]'``, registered through our own ``sphbenc
 entry point as a third party would.
 
 Scene mapping (``shared/peers/splishsplash.md`` has the field notes this follows):
-- tank: the shipped ``models/UnitBox.obj`` scaled to the container plus r = dx/2 on every
-  side, ``isWall``, inverted, with Akinci 2012 boundary particles (``boundaryHandlingMethod``
-  0; the default volume maps made fluid next to walls ~2x over-dense and blew up). Akinci
-  particles sit on the mesh surface, so the enlargement puts them where our first wall
-  particle layer is (dx/2 outside the wall); on the wall itself they expel the fluid;
+- tank: the shipped ``models/UnitBox.obj`` scaled to the container plus WALL_GAP r on every
+  side (r = dx/2), ``isWall``, inverted, with Akinci 2012 boundary particles
+  (``boundaryHandlingMethod`` 0; the default volume maps made fluid next to walls ~2x
+  over-dense and blew up). Akinci particles sit on the mesh surface, (1 + WALL_GAP) r from
+  the first fluid layer. At a gap of r (our first wall layer's place) the single boundary
+  layer over-counts at edges and corners: rho 1.13 rho0 at the start of the 3D dam break,
+  which kicked it to 3.7 m/s in the first step; at 1.15 r (the peers' 2.15 radii) 1.024 and
+  0.07 m/s; at 1.2 r 1.000 and 0.002 m/s. The tank is then 0.2 dx wider per axis;
 - fluid: one block that reproduces the scene's lattice particle for particle (radius dx/2);
-  the peers' notes start it 2.15 radii from the walls, which leaves ~20 % less fluid than
-  the scene (measured here: 3249 against 4000 particles, the column then 19 % lower);
+  the peers' notes place a block 2.15 radii from the walls, which leaves ~20 % less fluid
+  than the scene (measured here: 3249 against 4000 particles, the column then 19 % lower);
 - EOS: WCSPH's Tait form with stiffness rho0 c0^2 / gamma and exponent gamma; DFSPH is
   divergence-free and ignores c0;
-- viscosity: its "Standard" viscosity with coefficient ``solver.viscosity`` (default 0.01
-  m^2/s, the peers' stable value for a 0.5 m column; 0.001 was unstable). It does not
-  scale with the scene: at the 5.7 cm dam-break column it is a Re ~ 6 flow, and mapping our
-  artificial alpha to its equivalent shear viscosity made the resting column unstable;
+- viscosity: its "Standard" (explicit) viscosity with the scene's nu, or for artificial
+  viscosity its shear equivalent nu = alpha c0 h / (2 (d + 2)) (Monaghan 2005, Rep. Prog.
+  Phys. 68:1703, sec. 5.4, with the h our artificial viscosity uses: the support radius);
+  ``solver.viscosity`` overrides. The peers' fixed 0.01 m^2/s is 8x the 3D dam break's
+  equivalent and explicit-unstable at DFSPH's steps: that dam break expanded to 0.66 rho0;
 - time step: WCSPH a fixed acoustic step cfl dx / c0 (its own CFL ignores the sound speed);
-  DFSPH its CFL (factor 0.5, at most 10 of those acoustic steps);
+  DFSPH its CFL (factor 0.5); both at most the explicit viscous limit 0.125 dx^2 / nu
+  (Morris et al. 1997, sec. 4, with their smoothing length ~ our dx);
 - gravity ramp: set each step; pressure in Pa (DFSPH stores p / rho^2 with the warm-start
   factor: p = value rho^2 / (rho0 dt^2)).
 Options (``[solver]``): ``method`` = "wcsph" | "dfsph", ``viscosity``.
@@ -45,6 +50,8 @@ from .base import Capabilities, Frame, SolverError, Stats  # noqa: E402
 from .reference.physics import gravity_factor  # noqa: E402
 
 METHODS = {"wcsph": 0, "dfsph": 4}
+WALL_GAP = 1.2  # boundary-particle surface this many radii outside the wall (module doc)
+DFSPH_MAX_DT = 0.005  # s, SPlisHSPlasH's own default cflMaxTimeStepSize
 _LIVE: list = []  # SPlisHSPlasH keeps one simulation per process: the previous one is cleaned up at start
 
 
@@ -58,7 +65,7 @@ class SplishSplashSolver:
     def __init__(self, options: dict | None = None):
         options = dict(options or {})
         self.method = options.pop("method", "wcsph")
-        self.viscosity = float(options.pop("viscosity", 0.01))
+        self.viscosity = options.pop("viscosity", None)
         if self.method not in METHODS:
             raise SolverError(f"splishsplash solver.method must be one of {', '.join(METHODS)}, got {self.method!r}")
         if options:
@@ -82,24 +89,36 @@ class SplishSplashSolver:
         conf = {"particleRadius": r, "simulationMethod": METHODS[self.method], "gravitation": list(map(float, g)),
                 "boundaryHandlingMethod": 0, "enableVTKExport": False, "enableZSort": False,
                 "particleAttributes": "density;velocity"}
+        nu = self.shear_viscosity(scene)
+        viscous_dt = 0.125 * scene.spacing**2 / nu if nu > 0 else np.inf  # Morris et al. 1997 sec. 4
+        acoustic_dt = scene.cfl * scene.spacing / eos.sound_speed
         if self.method == "wcsph":
-            conf.update(timeStepSize=scene.cfl * scene.spacing / eos.sound_speed, cflMethod=0,
+            conf.update(timeStepSize=min(acoustic_dt, viscous_dt), cflMethod=0,
                         WCSPH={"stiffness": eos.rho0 * eos.sound_speed**2 / eos.exponent, "exponent": eos.exponent})
         else:
-            # its CFL on flow speed alone allows 5 ms steps from rest, which expelled a thin 3D dam
-            # break's particles in one step; cap at 10 acoustic steps of our cfl
-            cap = 10 * scene.cfl * scene.spacing / eos.sound_speed
-            conf.update(timeStepSize=cap / 10, cflMethod=1, cflFactor=0.5, cflMaxTimeStepSize=cap)
+            conf.update(timeStepSize=min(acoustic_dt, viscous_dt), cflMethod=1, cflFactor=0.5,
+                        cflMaxTimeStepSize=min(DFSPH_MAX_DT, viscous_dt))
         return {
             "Configuration": conf,
             "Materials": [{"id": "Fluid", "density0": eos.rho0, "viscosityMethod": 1,
-                           "Standard viscosity": {"viscosity": self.viscosity}}],
+                           "Standard viscosity": {"viscosity": nu}}],
             "RigidBodies": [{"geometryFile": str(data / "models" / "UnitBox.obj"),
                              "translation": list(map(float, 0.5 * (box.lo + box.hi))),
-                             "scale": list(map(float, box.hi - box.lo + 2 * r)), "isDynamic": False, "isWall": True,
+                             "scale": list(map(float, box.hi - box.lo + 2 * WALL_GAP * r)), "isDynamic": False, "isWall": True,
                              "mapInvert": True, "mapThickness": 0.0, "mapResolution": [20, 20, 20]}],
             "FluidBlocks": [{"denseMode": 0, "start": list(map(float, lo)), "end": list(map(float, hi))}],
         }
+
+    def shear_viscosity(self, scene: Scene) -> float:
+        """m^2/s for its Standard viscosity: the option, the scene's nu, or alpha's equivalent."""
+        if self.viscosity is not None:
+            return float(self.viscosity)
+        v = scene.physics.viscosity
+        if v is None or v.kind == "none":
+            return 0.0
+        if v.kind == "artificial":  # Monaghan 2005 sec. 5.4: nu = alpha c h / (2 (d + 2))
+            return v.alpha * scene.physics.eos.sound_speed * scene.support_radius / (2 * (scene.dimension + 2))
+        return float(v.nu)
 
     def start(self, scene: Scene) -> None:
         self.scene = scene
