@@ -26,9 +26,10 @@ def main() -> None:
     ap.add_argument("--across-dam", type=int, default=12)
     ap.add_argument("--out", type=Path, default=Path(tempfile.mkdtemp(prefix="sphbench-side-")))
     args = ap.parse_args()
-    cases = [("hydrostatic", "pressure_rel_l2", {"dimension": 3, "resolution.particles_across": args.across_column}),
-             ("dam_break", "front_rel_error_mm", {"dimension": 3, "resolution.particles_across": args.across_dam,
-                                                  "resolution.support_ratio": 2.0})]
+    # h/dx = 2 for every solver: SPlisHSPlasH's support is 4 radii = 2 dx whatever the scene says
+    same = {"dimension": 3, "resolution.support_ratio": 2.0}
+    cases = [("hydrostatic", "pressure_rel_l2", {**same, "resolution.particles_across": args.across_column}),
+             ("dam_break", "front_rel_error_mm", {**same, "resolution.particles_across": args.across_dam})]
     table = Table("case", "solver", "error metric", "value", "wall s", "steps", "particles", "particle-steps/s",
                   "wall s / sim s", "threads", "status", title="side by side (one process, one after the other)")
     console = Console(width=200)

@@ -55,3 +55,35 @@ def test_two_simulations_in_one_process(tmp_path):
         out = run_case(case_mod.load("hydrostatic", short + [f"solver.method={method}"]), "splishsplash", tmp_path,
                        progress=False)
         assert out.completed and out.cost["steps"] > 10 and out.evaluation.times[-1] == pytest.approx(0.2, abs=0.01)
+
+
+@pytest.mark.parametrize("method", ["wcsph", "dfsph"])
+def test_walls_do_not_kick_a_fluid_at_rest(method):
+    """The boundary-particle surface sits WALL_GAP radii out: after the set-up step the 3D dam
+    break's column is at most 1 % over-dense and still (at a gap of one radius: 1.13 rho0 and
+    3.7 m/s with DFSPH, 0.6 m/s with WCSPH)."""
+    from sphbench.solvers.splishsplash import SplishSplashSolver
+    from sphbench.validations import dam_break
+    c = case_mod.load("dam_break", ["dimension=3", "resolution.particles_across=8", "resolution.support_ratio=2",
+                                    f"solver.method={method}"])
+    scene = dam_break.build_scene(c)
+    s = SplishSplashSolver(c["solver"])
+    s.start(scene)
+    f = s.advance(0.0)
+    assert f.density.max() < 1.01 * scene.physics.eos.rho0
+    assert np.abs(f.velocities).max() < 0.02  # m/s; g dt of the set-up step is ~5e-4
+
+
+def test_viscosity_follows_the_scene():
+    """Artificial alpha maps to its shear equivalent alpha c0 h / (2 (d + 2)) (Monaghan 2005);
+    a physical nu passes through; the option overrides both."""
+    from sphbench.solvers.splishsplash import SplishSplashSolver
+    from sphbench.validations import dam_break, hydrostatic
+    c = case_mod.load("dam_break", ["dimension=3", "resolution.particles_across=8"])
+    scene = dam_break.build_scene(c)
+    expected = c["physics.viscosity.alpha"] * c["physics.eos.sound_speed"] * scene.support_radius / 10  # d = 3
+    assert SplishSplashSolver().shear_viscosity(scene) == pytest.approx(expected)
+    assert SplishSplashSolver({"viscosity": 0.003}).shear_viscosity(scene) == 0.003
+    col = hydrostatic.build_scene(case_mod.load("hydrostatic", ["dimension=3", "physics.viscosity.kind=seed",
+                                                                "physics.viscosity.nu=1e-3"]))
+    assert SplishSplashSolver().shear_viscosity(col) == pytest.approx(1e-3)
