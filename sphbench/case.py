@@ -184,8 +184,8 @@ COMMON_SCHEMA: dict[str, Any] = {
     "stability": {
         "max_speed_factor": Field(positive(), 10.0, "a run is unstable above this x the case's velocity scale"),
         "at_rest_after": Field(number(0), None, "s; the flow should be at rest from then on: kinetic "
-                               "energy growing ke_growth x above its minimum since then is unstable "
-                               "(unset: not a resting case)"),
+                               "energy growing ke_growth x above its peak in the first quarter of "
+                               "the rest period is unstable (unset: not a resting case)"),
         "ke_growth": Field(number(1, lo_open=True), 10.0, "kinetic-energy growth factor of at_rest_after"),
     },
 }

@@ -72,26 +72,32 @@ REST_SPEED_FLOOR = 1e-3  # rms speed / velocity scale below which a resting flow
 class KineticEnergyWatch:
     """Kinetic energy growing in a flow that should be at rest (``scene.at_rest_after``).
 
-    Tracks the specific kinetic energy e = mean(|v|^2) / 2 from ``at_rest_after`` on; a frame
-    whose e exceeds ``ke_growth`` x its minimum since then, and whose rms speed is above
-    REST_SPEED_FLOOR x the velocity scale, is unstable. The floor keeps round-off level
-    jitter of a settled column (e ~ 1e-7 m^2/s^2) from counting as growth.
+    The specific kinetic energy e = mean(|v|^2) / 2 is sampled at each check. Its largest value
+    over the first quarter of the rest period [at_rest_after, end] is the reference; after that
+    quarter, e above ``ke_growth`` x the reference, with an rms speed above REST_SPEED_FLOOR x the
+    velocity scale, is unstable. A maximum, not a minimum: a decaying slosh passes through
+    near-zero kinetic energy twice a period, so growth over a minimum trips on a sampling phase.
+    The floor keeps the jitter of a settled column (e ~ 1e-7 m^2/s^2) from counting as growth.
     """
 
     def __init__(self, scene):
         self.after = scene.at_rest_after
         self.growth = scene.ke_growth
         self.floor = 0.5 * (REST_SPEED_FLOOR * velocity_scale(scene)) ** 2
-        self.minimum = math.inf
+        if self.after is not None:
+            self.window_end = self.after + 0.25 * max(scene.end_time - self.after, 0.0)
+        self.reference = 0.0
 
     def __call__(self, frame) -> str | None:
         if self.after is None or frame.time < self.after:
             return None
         e = 0.5 * float(np.mean(np.sum(frame.velocities**2, axis=1)))
-        self.minimum = min(self.minimum, e)
-        if e > self.floor and e > self.growth * self.minimum:
-            return (f"kinetic energy {e:.3g} J/kg grew {e / self.minimum:.3g} x above its minimum "
-                    f"since t = {self.after:g} s (at rest from then)")
+        if frame.time <= self.window_end or self.reference == 0.0:
+            self.reference = max(self.reference, e)
+            return None
+        if e > self.floor and e > self.growth * self.reference:
+            return (f"kinetic energy {e:.3g} J/kg grew {e / self.reference:.3g} x above its largest value "
+                    f"in t = {self.after:g}..{self.window_end:.3g} s (at rest from {self.after:g} s)")
         return None
 
 

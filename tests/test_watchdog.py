@@ -50,7 +50,7 @@ def test_one_dilute_spray_particle_is_tolerated_a_dilute_bulk_is_not(scene):
 
 
 def resting_scene(scene, after=1.0):
-    return dataclasses.replace(scene, at_rest_after=after, ke_growth=10.0)
+    return dataclasses.replace(scene, at_rest_after=after, ke_growth=10.0, end_time=3.0)  # window 1.0..1.5 s
 
 
 def moving(scene, t, speed):
@@ -64,22 +64,31 @@ def test_kinetic_energy_growing_in_a_resting_flow_trips(scene):
     watch = KineticEnergyWatch(resting_scene(scene))
     u = velocity_scale(scene)
     assert watch(moving(scene, 0.5, 0.1 * u)) is None       # before at_rest_after: not watched
-    assert watch(moving(scene, 1.1, 0.002 * u)) is None     # the minimum since then
-    assert watch(moving(scene, 1.2, 0.006 * u)) is None     # 9x: within the growth factor
-    assert "kinetic energy" in watch(moving(scene, 1.3, 0.007 * u))  # 12x
+    assert watch(moving(scene, 1.1, 0.002 * u)) is None     # the reference window: its largest value
+    assert watch(moving(scene, 1.3, 0.001 * u)) is None
+    assert watch(moving(scene, 1.6, 0.006 * u)) is None     # 9x: within the growth factor
+    assert "kinetic energy" in watch(moving(scene, 1.7, 0.007 * u))  # 12x
+
+
+def test_a_decaying_slosh_through_zero_is_not_growth(scene):
+    """Kinetic energy of an oscillation passes near zero; growth is measured from the window's peak."""
+    watch = KineticEnergyWatch(resting_scene(scene))
+    u = velocity_scale(scene)
+    for t, amp in [(1.1, 0.02), (1.2, 1e-4), (1.4, 0.015), (1.6, 1e-5), (1.8, 0.012), (2.5, 0.01)]:
+        assert watch(moving(scene, t, amp * u)) is None
 
 
 def test_kinetic_energy_growth_below_the_rest_floor_is_jitter(scene):
     watch = KineticEnergyWatch(resting_scene(scene))
     u = velocity_scale(scene)
     assert watch(moving(scene, 1.1, 1e-5 * u)) is None
-    assert watch(moving(scene, 1.2, 0.9e-3 * u)) is None     # 8100x, but still below the floor
+    assert watch(moving(scene, 1.6, 0.9e-3 * u)) is None     # 8100x, but still below the floor
 
 
 def test_a_case_not_declared_at_rest_is_not_watched(scene):
     watch = KineticEnergyWatch(scene)
     assert watch(moving(scene, 1.1, 0.0)) is None
-    assert watch(moving(scene, 1.2, velocity_scale(scene))) is None
+    assert watch(moving(scene, 2.9, velocity_scale(scene))) is None
 
 
 def test_the_hydrostatic_case_declares_rest_after_its_gravity_ramp():
