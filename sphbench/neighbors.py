@@ -100,8 +100,9 @@ def _offset_bucket(cells, i, o, dim, ncell, mask):
 
 
 @njit(cache=True, parallel=True)
-def find_neighbors(pos, cells, start, mask, ncell, period, h, maxnb, nbr, count):
-    """Fill ``nbr[i, :count[i]]`` with the j != i within distance < h.
+def find_neighbors(pos, cells, start, mask, ncell, period, h, maxnb, nbr, count, skip):
+    """Fill ``nbr[i, :count[i]]`` with the j != i within distance < h, for every i not in
+    ``skip`` (count 0 there; ``transpose_into`` lists the skipped ones' searched neighbours).
 
     ``pos`` and ``cells`` must be in bucket order (as ``start`` describes). Returns the
     largest neighbour count seen; if it exceeds ``maxnb`` the lists are truncated and the
@@ -115,6 +116,9 @@ def find_neighbors(pos, cells, start, mask, ncell, period, h, maxnb, nbr, count)
     for chunk in prange(nchunk):  # chunks, so each owns one scratch list of visited buckets
         seen = np.empty(27, dtype=np.int64)
         for i in range(chunk * _CHUNK, min(n, (chunk + 1) * _CHUNK)):
+            if skip[i]:
+                count[i] = 0
+                continue
             c = _neighbors_of(i, pos, cells, start, mask, ncell, period, h2, noff, dim, maxnb, nbr, seen)
             count[i] = c
             worst = max(worst, c)
@@ -178,10 +182,29 @@ class CellList:
             nbr = np.empty((n, maxnb), dtype=np.int64)
             count = np.empty(n, dtype=np.int64)
             worst = find_neighbors(self.positions, self.cells, self.start, self.mask,
-                                   self.ncell, self.period, self.h, maxnb, nbr, count)
+                                   self.ncell, self.period, self.h, maxnb, nbr, count, np.zeros(n, np.bool_))
             if worst <= maxnb:
                 return nbr, count
             maxnb = int(worst * 1.25) + 1
+
+
+@njit(cache=True)
+def transpose_into(nbr, count, skip, maxnb):
+    """Give each skipped particle the searched particles that list it: the relation r < h
+    is symmetric, so these are all its neighbours among the searched ones. Returns the
+    largest count (lists are truncated, and the caller must retry, above ``maxnb``)."""
+    worst = 0
+    for i in range(count.shape[0]):
+        if skip[i]:
+            continue
+        for c in range(min(count[i], maxnb)):  # a list longer than maxnb was truncated
+            j = nbr[i, c]
+            if skip[j]:
+                if count[j] < maxnb:
+                    nbr[j, count[j]] = i
+                count[j] += 1
+                worst = max(worst, count[j])
+    return worst
 
 
 def neighbor_pairs(positions: np.ndarray, h: float, period=None, origin=None) -> set[tuple[int, int]]:

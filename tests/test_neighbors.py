@@ -61,3 +61,31 @@ def test_period_shorter_than_two_supports_is_refused():
 def test_property_equals_brute_force(dim, n, h, seed):
     x = np.random.default_rng(seed).random((n, dim))
     assert neighbor_pairs(x, h) == brute_pairs(x, h)
+
+
+@pytest.mark.parametrize("dim,maxnb", [(2, 64), (3, 64), (3, 8)])
+def test_skipped_particles_get_their_searched_neighbours_by_transposition(dim, maxnb):
+    """The reference solver searches from fluid particles only and transposes into the wall
+    particles' lists: each list must equal brute force (fluid: everyone; wall: fluid only),
+    and a too-small maxnb must be reported, not overrun."""
+    from sphbench.neighbors import CellList, find_neighbors, transpose_into
+    rng = np.random.default_rng(3)
+    x = rng.random((800, dim))
+    h = 0.1 if dim == 2 else 0.2
+    cl = CellList(x, h)
+    skip = rng.random(len(x)) < 0.6
+    n = len(x)
+    nbr, count = np.empty((n, maxnb), np.int64), np.empty(n, np.int64)
+    worst = find_neighbors(cl.positions, cl.cells, cl.start, cl.mask, cl.ncell, cl.period, h, maxnb, nbr, count, skip)
+    worst = max(worst, transpose_into(nbr, count, skip, maxnb))
+    pairs = brute_pairs(cl.positions, h)
+    full = {i: set() for i in range(n)}
+    for i, j in pairs:
+        full[i].add(j)
+        full[j].add(i)
+    want = {i: full[i] if not skip[i] else {j for j in full[i] if not skip[j]} for i in range(n)}
+    if maxnb >= max(len(s) for s in want.values()):
+        assert worst == max(len(s) for s in want.values())
+        assert all(set(nbr[i, :count[i]].tolist()) == want[i] for i in range(n))
+    else:  # the searched counts stay exact, so the caller sees it must grow maxnb
+        assert worst > maxnb and all(count[i] == len(want[i]) for i in range(n) if not skip[i])

@@ -38,7 +38,7 @@ import numpy as np
 from numba import njit, prange
 
 from ...kernels import kernel_dw, kernel_lap, kernel_w
-from ...neighbors import counting_sort, find_neighbors, hash_particles, min_image
+from ...neighbors import counting_sort, find_neighbors, hash_particles, min_image, transpose_into
 from ...sdf import box_container_sdf
 
 # float parameters
@@ -286,7 +286,8 @@ SKIN = 0.1  # Verlet skin, fraction of h: lists hold pairs closer than (1 + SKIN
 
 @njit(cache=True)
 def rebuild(x, v, ids, wall, fp, period, origin, edge, ncell, mask, maxnb):
-    """Re-sort all particles into bucket order and list the pairs closer than (1 + SKIN) h.
+    """Re-sort all particles into bucket order and list the pairs closer than (1 + SKIN) h
+    (a wall particle lists only its fluid neighbours).
 
     The lists stay valid while no particle has moved more than SKIN h / 2 (Verlet 1967).
     Returns (nbr, count, maxnb); ``maxnb`` grows when a particle has more neighbours.
@@ -302,11 +303,15 @@ def rebuild(x, v, ids, wall, fp, period, origin, edge, ncell, mask, maxnb):
     reach = fp[H] * (1.0 + SKIN)
     nbr = np.empty((n, maxnb), dtype=np.int64)
     count = np.empty(n, dtype=np.int64)
-    worst = find_neighbors(x, cells, start, mask, ncell, period, reach, maxnb, nbr, count)
+    # walls only ever sum over fluid (wall_pass): search from the fluid side and transpose,
+    # which in the 3D dam break (5 wall particles per fluid one) skips most of the search
+    worst = find_neighbors(x, cells, start, mask, ncell, period, reach, maxnb, nbr, count, wall)
+    worst = max(worst, transpose_into(nbr, count, wall, maxnb))
     if worst > maxnb:
         maxnb = int(worst * 1.25) + 1
         nbr = np.empty((n, maxnb), dtype=np.int64)
-        find_neighbors(x, cells, start, mask, ncell, period, reach, maxnb, nbr, count)
+        find_neighbors(x, cells, start, mask, ncell, period, reach, maxnb, nbr, count, wall)
+        transpose_into(nbr, count, wall, maxnb)
     return nbr, count, maxnb
 
 
