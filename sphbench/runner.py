@@ -84,19 +84,19 @@ class KineticEnergyWatch:
         self.after = scene.at_rest_after
         self.growth = scene.ke_growth
         self.floor = 0.5 * (REST_SPEED_FLOOR * velocity_scale(scene)) ** 2
-        if self.after is not None:
-            self.window_end = self.after + 0.25 * max(scene.end_time - self.after, 0.0)
-        self.reference = 0.0
+        self.window_end = None if self.after is None else self.after + 0.25 * max(scene.end_time - self.after, 0.0)
+        self.reference = None  # no check has fallen in the window yet
 
     def __call__(self, frame) -> str | None:
         if self.after is None or frame.time < self.after:
             return None
         e = 0.5 * float(np.mean(np.sum(frame.velocities**2, axis=1)))
-        if frame.time <= self.window_end or self.reference == 0.0:
-            self.reference = max(self.reference, e)
+        if frame.time <= self.window_end or self.reference is None:
+            self.reference = max(self.reference or 0.0, e)
             return None
         if e > self.floor and e > self.growth * self.reference:
-            return (f"kinetic energy {e:.3g} J/kg grew {e / self.reference:.3g} x above its largest value "
+            grew = f"{e / self.reference:.3g} x" if self.reference > 0 else "from 0"
+            return (f"kinetic energy {e:.3g} J/kg grew {grew} above its largest value "
                     f"in t = {self.after:g}..{self.window_end:.3g} s (at rest from {self.after:g} s)")
         return None
 

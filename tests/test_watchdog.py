@@ -78,6 +78,12 @@ def test_a_decaying_slosh_through_zero_is_not_growth(scene):
         assert watch(moving(scene, t, amp * u)) is None
 
 
+def test_a_still_flow_that_starts_moving_trips(scene):
+    watch = KineticEnergyWatch(resting_scene(scene))
+    assert watch(moving(scene, 1.1, 0.0)) is None
+    assert "kinetic energy" in watch(moving(scene, 1.6, 0.01 * velocity_scale(scene)))
+
+
 def test_kinetic_energy_growth_below_the_rest_floor_is_jitter(scene):
     watch = KineticEnergyWatch(resting_scene(scene))
     u = velocity_scale(scene)
