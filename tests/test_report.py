@@ -74,3 +74,13 @@ def test_page_renders_in_headless_chromium(page, tmp_path):
         assert driver.save_screenshot(str(shot)) and shot.stat().st_size > 10_000
     finally:
         driver.quit()
+
+
+def test_run_labels_name_the_solver_and_its_method():
+    """Speed-against-error points of several solvers on one case must be told apart."""
+    import xarray as xr
+
+    from sphbench.report import Run
+    params = case_mod.load("dam_break", ["solver.method=dfsph", "resolution.particles_across=12"]).toml()
+    run = Run(Path("x/results.nc"), xr.Dataset(attrs={"solver": "splishsplash", "parameters": params}))
+    assert run.label() == "splishsplash dfsph artificial n=12"

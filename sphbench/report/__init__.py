@@ -66,8 +66,10 @@ class Run:
 
     def scheme(self) -> str:
         """Solver and scheme options (what a convergence line holds fixed)."""
-        visc = self.params().get("physics", {}).get("viscosity", {}).get("kind")
-        return f"{self.ds.attrs['solver']}{' ' + visc if visc else ''}"
+        params = self.params()
+        visc = params.get("physics", {}).get("viscosity", {}).get("kind")
+        options = "".join(f" {v}" if k == "method" else f" {k}={v}" for k, v in sorted(params.get("solver", {}).items()))
+        return f"{self.ds.attrs['solver']}{options}{' ' + visc if visc else ''}"
 
     def label(self) -> str:
         n = self.params().get("resolution", {}).get("particles_across", "?")
