@@ -48,6 +48,13 @@ def test_unknown_method_is_refused():
         SplishSplashSolver({"method": "sph"})
 
 
+@pytest.mark.parametrize("bad", ["abc", -0.01, True])
+def test_bad_viscosity_option_is_refused(bad):
+    from sphbench.solvers.splishsplash import SplishSplashSolver
+    with pytest.raises(SolverError, match="solver.viscosity must be a kinematic viscosity"):
+        SplishSplashSolver({"viscosity": bad})
+
+
 def test_two_simulations_in_one_process(tmp_path):
     """SPlisHSPlasH holds one simulation per process; the second run must start from t = 0."""
     short = [c for c in COLUMN if not c.startswith("time.")] + ["time.end=0.2", "time.outputs=2"]

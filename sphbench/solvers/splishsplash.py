@@ -66,6 +66,10 @@ class SplishSplashSolver:
         options = dict(options or {})
         self.method = options.pop("method", "wcsph")
         self.viscosity = options.pop("viscosity", None)
+        if self.viscosity is not None and (isinstance(self.viscosity, bool) or not isinstance(self.viscosity, (int, float))
+                                           or not self.viscosity >= 0):
+            raise SolverError(f"splishsplash solver.viscosity must be a kinematic viscosity >= 0 in m^2/s, "
+                              f"got {self.viscosity!r}")
         if self.method not in METHODS:
             raise SolverError(f"splishsplash solver.method must be one of {', '.join(METHODS)}, got {self.method!r}")
         if options:
