@@ -66,7 +66,7 @@ def watchdog(frame, scene) -> str | None:
     return None
 
 
-REST_SPEED_FLOOR = 1e-3  # rms speed / velocity scale below which a resting flow counts as still
+REST_SPEED_FLOOR = 1e-2  # rms speed / velocity scale below which a resting flow counts as still
 
 
 class KineticEnergyWatch:
@@ -77,7 +77,9 @@ class KineticEnergyWatch:
     quarter, e above ``ke_growth`` x the reference, with an rms speed above REST_SPEED_FLOOR x the
     velocity scale, is unstable. A maximum, not a minimum: a decaying slosh passes through
     near-zero kinetic energy twice a period, so growth over a minimum trips on a sampling phase.
-    The floor keeps the jitter of a settled column (e ~ 1e-7 m^2/s^2) from counting as growth.
+    The floor keeps slow rearrangement from counting as growth: the 2D hydrostatic column (20
+    across) leaves its initial lattice between t = 2 and 8 s, e 1.9e-7 -> 7.7e-6 m^2/s^2
+    (rms 4 mm/s, 1.3e-3 of sqrt(g H)) and back to 7.5e-7 at 12 s, its surface 1.8 % lower.
     """
 
     def __init__(self, scene):

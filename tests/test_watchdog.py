@@ -63,32 +63,32 @@ def moving(scene, t, speed):
 def test_kinetic_energy_growing_in_a_resting_flow_trips(scene):
     watch = KineticEnergyWatch(resting_scene(scene))
     u = velocity_scale(scene)
-    assert watch(moving(scene, 0.5, 0.1 * u)) is None       # before at_rest_after: not watched
-    assert watch(moving(scene, 1.1, 0.002 * u)) is None     # the reference window: its largest value
-    assert watch(moving(scene, 1.3, 0.001 * u)) is None
-    assert watch(moving(scene, 1.6, 0.006 * u)) is None     # 9x: within the growth factor
-    assert "kinetic energy" in watch(moving(scene, 1.7, 0.007 * u))  # 12x
+    assert watch(moving(scene, 0.5, 1.0 * u)) is None       # before at_rest_after: not watched
+    assert watch(moving(scene, 1.1, 0.02 * u)) is None      # the reference window: its largest value
+    assert watch(moving(scene, 1.3, 0.01 * u)) is None
+    assert watch(moving(scene, 1.6, 0.06 * u)) is None      # 9x: within the growth factor
+    assert "kinetic energy" in watch(moving(scene, 1.7, 0.07 * u))  # 12x
 
 
 def test_a_decaying_slosh_through_zero_is_not_growth(scene):
     """Kinetic energy of an oscillation passes near zero; growth is measured from the window's peak."""
     watch = KineticEnergyWatch(resting_scene(scene))
     u = velocity_scale(scene)
-    for t, amp in [(1.1, 0.02), (1.2, 1e-4), (1.4, 0.015), (1.6, 1e-5), (1.8, 0.012), (2.5, 0.01)]:
+    for t, amp in [(1.1, 0.2), (1.2, 1e-3), (1.4, 0.15), (1.6, 1e-4), (1.8, 0.12), (2.5, 0.1)]:
         assert watch(moving(scene, t, amp * u)) is None
 
 
 def test_a_still_flow_that_starts_moving_trips(scene):
     watch = KineticEnergyWatch(resting_scene(scene))
     assert watch(moving(scene, 1.1, 0.0)) is None
-    assert "kinetic energy" in watch(moving(scene, 1.6, 0.01 * velocity_scale(scene)))
+    assert "kinetic energy" in watch(moving(scene, 1.6, 0.1 * velocity_scale(scene)))
 
 
 def test_kinetic_energy_growth_below_the_rest_floor_is_jitter(scene):
     watch = KineticEnergyWatch(resting_scene(scene))
     u = velocity_scale(scene)
-    assert watch(moving(scene, 1.1, 1e-5 * u)) is None
-    assert watch(moving(scene, 1.6, 0.9e-3 * u)) is None     # 8100x, but still below the floor
+    assert watch(moving(scene, 1.1, 1e-4 * u)) is None
+    assert watch(moving(scene, 1.6, 0.9e-2 * u)) is None     # 8100x, but still below the floor
 
 
 def test_a_case_not_declared_at_rest_is_not_watched(scene):
