@@ -274,6 +274,15 @@ def parse_override(text: str) -> tuple[str, Any]:
         return key, value.strip()
 
 
+def _dotted(table: dict, prefix: str = ""):
+    """(dotted key, leaf value) of every leaf of a nested table."""
+    for k, v in table.items():
+        if isinstance(v, dict):
+            yield from _dotted(v, f"{prefix}{k}.")
+        else:
+            yield f"{prefix}{k}", v
+
+
 def apply_override(raw: dict, key: str, value: Any) -> None:
     node = raw
     parts = key.split(".")
@@ -339,7 +348,14 @@ def load(name: str, overrides: list[str] | dict | None = None) -> Case:
         raw = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as e:
         raise CaseError(f"{path}: not valid TOML: {e}") from None
-    items = overrides.items() if isinstance(overrides, dict) else [parse_override(o) for o in overrides or []]
+    items = list(overrides.items() if isinstance(overrides, dict) else [parse_override(o) for o in overrides or []])
+    in_3d = raw.pop("in_3d", {})
+    if not isinstance(in_3d, dict):
+        raise at("in_3d", f"expected a table of the keys a 3D run replaces, got {_type_name(in_3d)}")
+    dimension = next((v for k, v in reversed(items) if k == "dimension"), raw.get("dimension"))
+    if dimension == 3:  # the file's 3D settings first, so a --set still wins
+        for key, value in _dotted(in_3d):
+            apply_override(raw, key, value)
     for key, value in items:
         apply_override(raw, key, value)
     if not isinstance(raw.get("kind"), str):

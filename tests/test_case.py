@@ -81,3 +81,31 @@ def test_list_cases_and_solvers(capsys):
     assert cli.main(["list", "solvers"]) == 0
     out = capsys.readouterr().out
     assert "reference" in out and "available" in out
+
+
+def test_in_3d_settings_apply_to_3d_runs_only_and_a_set_wins():
+    flat = case_mod.load("hydrostatic")
+    deep = case_mod.load("hydrostatic", ["dimension=3"])
+    mine = case_mod.load("hydrostatic", {"resolution.particles_across": 16, "dimension": 3})
+    assert (flat["resolution.particles_across"], flat["resolution.support_ratio"]) == (40, 3.0)
+    assert (deep["resolution.particles_across"], deep["resolution.support_ratio"]) == (20, 2.0)
+    assert (mine["resolution.particles_across"], mine["resolution.support_ratio"]) == (16, 2.0)
+    assert "in_3d" not in deep.toml() and deep.digest() != flat.digest()
+
+
+@pytest.mark.parametrize("text,key,words", [
+    ("in_3d = 3", "in_3d", "expected a table"),
+    ("[in_3d]\nresolution.bogus = 1", "resolution.bogus", "unknown key"),
+    ("[in_3d]\nresolution.particles_across = -2", "resolution.particles_across", "> 0"),
+])
+def test_bad_in_3d_settings_are_one_line_errors(tmp_path, text, key, words):
+    base = GOOD.split("\n[in_3d]")[0]
+    if text.startswith("in_3d ="):  # a top-level key must come before the first table
+        base = text + "\n" + base
+    else:
+        base = base + "\n" + text + "\n"
+    path = write(tmp_path, base)
+    with pytest.raises(CaseError) as e:
+        case_mod.load(path, ["dimension=3"])
+    msg = str(e.value)
+    assert msg.startswith(f"{path}: {key}: ") and words in msg and "\n" not in msg
