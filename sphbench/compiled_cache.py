@@ -5,6 +5,7 @@ it calls from another module does: the reference solver's loops (physics.py) emb
 neighbors.py's, kernels.py's and sdf.py's, and after an edit to neighbors.py a warm cache
 ran the old machine code (it segfaulted). One folder per digest of all of them turns any
 such edit into a clean recompile. ``NUMBA_CACHE_DIR``, when set, is left to the user.
+The setting is process-wide: a plugin's own cached numba functions land in the same folder.
 """
 
 from __future__ import annotations
