@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import time
+import traceback
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -140,6 +141,19 @@ class _Budget(Exception):
     pass
 
 
+def _guarded(solver_name: str, run_dir: Path, call, *args):
+    """A solver's own exception (a plugin's bug) ends the run as ``failed``, not in a traceback:
+    it becomes a SolverError naming the solver, and the traceback goes beside the results."""
+    try:
+        return call(*args)
+    except SolverError:
+        raise
+    except Exception as e:
+        path = run_dir / "solver-traceback.txt"
+        path.write_text(traceback.format_exc())
+        raise SolverError(f"solver {solver_name!r} raised {type(e).__name__}: {e} (traceback: {path})") from e
+
+
 def run_case(case: Case, solver_name: str = "reference", out: Path = Path("reports"),
              console: Console | None = None, progress: bool = True,
              max_wall: float | None = None, max_steps: int | None = None) -> RunOutcome:
@@ -168,8 +182,8 @@ def run_case(case: Case, solver_name: str = "reference", out: Path = Path("repor
     wall0 = time.perf_counter()
     bar = _Progress(console, progress, f"{case.name} / {solver_name}", scene.end_time)
     try:
-        solver.start(scene)
-        frame = solver.advance(0.0)
+        _guarded(solver_name, run_dir, solver.start, scene)
+        frame = _guarded(solver_name, run_dir, solver.advance, 0.0)
         observer.observe(frame)
         series.write(frame)
         t = 0.0
@@ -181,7 +195,7 @@ def run_case(case: Case, solver_name: str = "reference", out: Path = Path("repor
                 if t_out - target < 1e-9 * t_out:
                     target = t_out
                 tic = time.perf_counter()
-                frame = solver.advance(target)
+                frame = _guarded(solver_name, run_dir, solver.advance, target)
                 elapsed = time.perf_counter() - tic
                 t = target
                 reason = watchdog(frame, scene) or at_rest(frame)

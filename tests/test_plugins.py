@@ -51,3 +51,17 @@ def test_capability_refusal_names_what_is_missing(env, tmp_path):
 def test_broken_plugin_refused_with_its_error(env, tmp_path):
     out = sphbench(env, "run", "hydrostatic", "--solver", "broken", "--quiet", "--out", str(tmp_path))
     assert out.returncode == 2 and "cannot be loaded" in out.stderr and "toy_solver.missing" in out.stderr
+
+
+def test_a_crashing_plugin_ends_the_run_as_failed_and_keeps_what_was_written(env, tmp_path):
+    out = sphbench(env, "run", "hydrostatic", "--solver", "toy", "--quiet", "--out", str(tmp_path),
+                   "--set", "resolution.particles_across=10", "--set", "time.end=0.5", "--set", "time.outputs=5",
+                   "--set", "solver.crash_at=0.25")
+    assert out.returncode == 2 and "Traceback" not in out.stdout + out.stderr
+    assert "failed: solver 'toy' raised ZeroDivisionError: toy crash" in out.stdout
+    run = next(tmp_path.glob("runs/hydrostatic/toy/*"))
+    assert "ZeroDivisionError" in (run / "solver-traceback.txt").read_text()
+    import xarray as xr
+    with xr.open_dataset(run / "results.nc") as ds:
+        assert ds.attrs["status"].startswith("failed: solver 'toy' raised") and float(ds.time[-1]) == 0.2
+    assert len(list((run / "vtk").glob("*.vtu"))) == 3  # t = 0, 0.1, 0.2

@@ -1,6 +1,7 @@
 """A toy solver for sphbench's plugin tests: particles stay where the scene put them and
 carry the hydrostatic pressure of their depth. It models 2D scenes without periodic axes or
-body forces, and says so in its capabilities."""
+body forces, and says so in its capabilities. Option ``crash_at`` (s): raise past that time,
+as a buggy plugin would."""
 
 import numpy as np
 
@@ -16,6 +17,7 @@ class ToySolver:
 
     def __init__(self, options=None):
         self._stats = Stats()
+        self.crash_at = (options or {}).get("crash_at")
 
     def version(self):
         return "0.0.1"
@@ -27,6 +29,8 @@ class ToySolver:
         self.p = scene.physics.eos.rho0 * g * (y.max() + 0.5 * scene.spacing - y)
 
     def advance(self, t):
+        if self.crash_at is not None and t > self.crash_at:
+            raise ZeroDivisionError(f"toy crash at t = {t:g}")
         self._stats.steps += 1
         s = self.scene
         return Frame(t, s.positions.copy(), np.zeros_like(s.positions), np.full(len(self.p), s.physics.eos.rho0),
