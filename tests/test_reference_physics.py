@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from sphbench.scene import Viscosity
-from sphbench.solvers import SolverError
+from sphbench.solvers import SolverBlewUp, SolverError
 from sphbench.solvers.reference import ReferenceSolver
 
 
@@ -69,3 +69,14 @@ def test_morris_viscosity_decays_a_shear_wave_at_the_physical_rate(make_periodic
     decay = np.sum(f.velocities**2) / np.sum(shear(scene.positions) ** 2)
     rate = -np.log(decay) / (2 * (2 * np.pi) ** 2 * t)
     assert rate == pytest.approx(nu, rel=0.004)
+
+
+def test_a_collapsing_time_step_is_a_blow_up_not_a_hang(make_periodic_scene):
+    """At 1e4 c0 the acoustic step is 1e-4 of its value at rest: 0.01 s would take ~1e7 steps.
+    The solver gives up after one chunk of steps that short."""
+    fast = make_periodic_scene(velocities=lambda pos: np.full_like(pos, 1e5), end=0.01)
+    s = ReferenceSolver()
+    s.start(fast)
+    with pytest.raises(SolverBlewUp, match="time step collapsed"):
+        s.advance(0.01)
+    assert s.stats().steps <= 2 * 2000

@@ -15,6 +15,7 @@ from . import physics as ph
 
 _LIMITERS = ("acoustic", "force", "viscous", "output")
 _CHUNK = 2000  # steps per compiled call: bounds the dt log, keeps Ctrl-C responsive
+DT_COLLAPSE = 1e-3  # a chunk whose every step is below this x the acoustic step at rest has blown up
 
 
 def rest_mass(kernel: str, dim: int, dx: float, h: float, rho0: float) -> float:
@@ -145,6 +146,12 @@ class ReferenceSolver:
             if status == ph.NONFINITE:
                 self._stats.stepping_s += time.perf_counter() - tic
                 raise SolverBlewUp("non-finite velocity or acceleration", self.t)
+            rest_dt = self.fp[ph.CFL] * self.fp[ph.DX] / self.fp[ph.C0]
+            if steps == _CHUNK and self._dt_buf[:steps].max() < DT_COLLAPSE * rest_dt:
+                # a whole chunk this short would take the run 1/DT_COLLAPSE times as many steps
+                self._stats.stepping_s += time.perf_counter() - tic
+                raise SolverBlewUp(f"time step collapsed to {self._dt_buf[:steps].max():.3g} s "
+                                   f"(acoustic step at rest {rest_dt:.3g} s)", self.t)
         self._stats.stepping_s += time.perf_counter() - tic
         return self.frame()
 
