@@ -163,7 +163,8 @@ class SplishSplashSolver:
         n = self.fm.numActiveParticles()
 
         def field(name):
-            return np.array(self.fm.getFieldBuffer(name), dtype=np.float64)[:n]
+            # slice the zero-copy view first: storage past n holds uninitialised values
+            return np.asarray(self.fm.getFieldBuffer(name))[:n].astype(np.float64)
 
         order = np.argsort(field("id").astype(np.int64).ravel(), kind="stable")  # Z-sort may reorder storage
         rho = field("density").ravel()[order]
