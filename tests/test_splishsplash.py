@@ -1,6 +1,7 @@
 """The SPlisHSPlasH adapter, where the extra is installed (.ci/run installs it)."""
 
 import importlib.util
+import runpy
 
 import numpy as np
 import pytest
@@ -94,3 +95,20 @@ def test_viscosity_follows_the_scene():
     col = hydrostatic.build_scene(case_mod.load("hydrostatic", ["dimension=3", "physics.viscosity.kind=seed",
                                                                 "physics.viscosity.nu=1e-3"]))
     assert SplishSplashSolver().shear_viscosity(col) == pytest.approx(1e-3)
+
+
+def test_side_by_side_runs_every_solver_through_the_same_validation(tmp_path):
+    """scripts/side_by_side.py at its smallest sizes: six runs, one process, all completed, the
+    same metric from the same validation for each solver, errors within loose bounds."""
+    from pathlib import Path
+
+    from rich.console import Console
+    script = runpy.run_path(str(Path(__file__).parents[1] / "scripts" / "side_by_side.py"))
+    rows = script["side_by_side"](10, 6, tmp_path, Console(quiet=True))
+    assert [(r[0], r[1]) for r in rows] == [(c, s) for c in ("hydrostatic", "dam_break")
+                                            for s in ("reference", "splishsplash wcsph", "splishsplash dfsph")]
+    for name, label, metric, value, outcome in rows:
+        assert outcome.completed, (name, label, outcome.status)
+        assert value < (0.3 if name == "hydrostatic" else 0.2), (name, label, value)  # 10 / 6 across
+        same_scene = rows[0 if name == "hydrostatic" else 3][4]
+        assert outcome.cost["steps"] > 0 and outcome.cost["n_particles"] == same_scene.cost["n_particles"]
