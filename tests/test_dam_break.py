@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from sphbench import case as case_mod, refdata
+from sphbench.case import CaseError
 from sphbench.runner import run_case
 from sphbench.solvers import Frame
 from sphbench.validations import dam_break
@@ -67,3 +68,10 @@ def test_3d_dam_break_runs(tmp_path):
     out = run_case(c, "reference", tmp_path, progress=False)
     assert out.completed and out.evaluation.series["front_Z"][-1] > 1.3
     assert np.isfinite(out.evaluation.metrics["front_rel_error_mm_a225"])
+
+
+@pytest.mark.parametrize("name", ["dam_break", "dam_break_wall"])
+def test_a_column_larger_than_its_tank_is_refused(name):
+    tank = case_mod.load(name)["geometry.tank"]
+    with pytest.raises(CaseError, match="geometry.column: the column .* does not fit in the tank"):
+        case_mod.load(name, {"geometry.column": [tank[0] * 1.1, tank[1] * 0.5]})

@@ -42,6 +42,13 @@ def check_vertical_gravity(case: Case, what: str) -> None:
         raise case.error("physics.gravity", f"{what} needs gravity along -y only")
 
 
+def check_column_in_tank(case: Case) -> None:
+    """A dam-break ``geometry.column`` [width, height] must fit in ``geometry.tank``."""
+    (width, height), tank = case["geometry.column"], case["geometry.tank"]
+    if width > tank[0] or height > tank[1]:
+        raise case.error("geometry.column", f"the column {width:g} x {height:g} m does not fit in the tank")
+
+
 def tank_extent(case: Case) -> np.ndarray:
     """``geometry.tank`` in the case's dimension; a 2-entry tank gets z = ``geometry.depth`` in 3D."""
     tank = list(case["geometry.tank"])

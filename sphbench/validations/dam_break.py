@@ -41,9 +41,7 @@ METRICS = {
 def check_case(case: Case) -> None:
     common.check_physics(case)
     common.check_vertical_gravity(case, "a dam break")
-    (a, height), tank = case["geometry.column"], case["geometry.tank"]
-    if a > tank[0] or height > tank[1]:
-        raise case.error("geometry.column", f"the column {a:g} x {height:g} m does not fit in the tank")
+    common.check_column_in_tank(case)
 
 
 def scales(case: Case) -> tuple[float, float]:

@@ -50,10 +50,8 @@ METRICS = {
 def check_case(case: Case) -> None:
     common.check_physics(case)
     common.check_vertical_gravity(case, "a dam break")
-    (length, height), tank = case["geometry.column"], case["geometry.tank"]
-    if length > tank[0] or height > tank[1]:
-        raise case.error("geometry.column", f"the column {length:g} x {height:g} m does not fit in the tank")
-    if case["geometry.sensor_height"] >= tank[1]:
+    common.check_column_in_tank(case)
+    if case["geometry.sensor_height"] >= case["geometry.tank"][1]:
         raise case.error("geometry.sensor_height", "the sensor is above the tank")
 
 
