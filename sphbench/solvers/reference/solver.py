@@ -147,11 +147,11 @@ class ReferenceSolver:
                 self._stats.stepping_s += time.perf_counter() - tic
                 raise SolverBlewUp("non-finite velocity or acceleration", self.t)
             rest_dt = self.fp[ph.CFL] * self.fp[ph.DX] / self.fp[ph.C0]
-            if steps == _CHUNK and self._dt_buf[:steps].max() < DT_COLLAPSE * rest_dt:
-                # a whole chunk this short would take the run 1/DT_COLLAPSE times as many steps
+            longest = self._dt_buf[:steps].max() if steps == _CHUNK else np.inf
+            if longest < DT_COLLAPSE * rest_dt:  # such a chunk would take the run 1/DT_COLLAPSE x the steps
                 self._stats.stepping_s += time.perf_counter() - tic
-                raise SolverBlewUp(f"time step collapsed to {self._dt_buf[:steps].max():.3g} s "
-                                   f"(acoustic step at rest {rest_dt:.3g} s)", self.t)
+                raise SolverBlewUp(f"time step collapsed to {longest:.3g} s (acoustic step at rest {rest_dt:.3g} s)",
+                                   self.t)
         self._stats.stepping_s += time.perf_counter() - tic
         return self.frame()
 
