@@ -222,13 +222,19 @@ def _validate(raw: dict, schema: dict, prefix: str, errors_at: Callable[[str, st
     return out
 
 
+# keys that describe or judge a run without changing what is computed
+NOT_COMPUTED = ("description", "tags", "gates")
+
+
 @dataclass
 class Case:
-    """A validated case: ``params`` is the full resolved parameter tree."""
+    """A validated case: ``params`` is the full resolved parameter tree; ``overrides`` the
+    ``--set`` (key, value) pairs applied to the file, in order."""
 
     name: str
     path: Path
     params: dict
+    overrides: tuple = ()
 
     def __getitem__(self, dotted: str) -> Any:
         node = self.params
@@ -252,8 +258,25 @@ class Case:
         return tomli_w.dumps(_drop_none(self.params))
 
     def digest(self) -> str:
-        """Stable hash of the resolved parameters (identifies identical runs)."""
-        return hashlib.sha256(self.toml().encode()).hexdigest()[:10]
+        """Hash of the resolved parameters that decide what is computed (not the description,
+        tags or gates): equal for two runs that must give the same numbers."""
+        computed = {k: v for k, v in self.params.items() if k not in NOT_COMPUTED}
+        return hashlib.sha256(tomli_w.dumps(_drop_none(computed)).encode()).hexdigest()[:16]
+
+    @property
+    def gate_overrides(self) -> list[str]:
+        """The ``--set`` keys that rewrite gates."""
+        return [key for key, _ in self.overrides if key.split(".")[0] == "gates"]
+
+    def gate_overridden(self, gate: str) -> bool:
+        """Whether a ``--set`` changed the bound of ``gate`` (a metric, or "m vs baseline")."""
+        metric, _, rel = gate.partition(" vs ")
+        table = "gates.baseline" if rel else "gates"
+        return any(k in ("gates", table, f"{table}.{metric}") or k.startswith(f"{table}.{metric}.")
+                   for k in self.gate_overrides)
+
+    def overrides_toml(self) -> str:
+        return tomli_w.dumps({"set": dict(self.overrides)})
 
 
 def _drop_none(d):
@@ -335,8 +358,9 @@ def case_names() -> list[str]:
     return seen
 
 
-def load(name: str, overrides: list[str] | dict | None = None) -> Case:
-    """Load, override and validate a case; the kind's own schema comes from its validation."""
+def load(name: str, overrides: list[str] | list[tuple] | dict | None = None) -> Case:
+    """Load, override (``"key=value"`` texts, or (key, value) pairs) and validate a case; the
+    kind's own schema comes from its validation."""
     from .validations import get_kind  # validations depend on case, not the other way
 
     path = case_path(name)
@@ -348,7 +372,8 @@ def load(name: str, overrides: list[str] | dict | None = None) -> Case:
         raw = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as e:
         raise CaseError(f"{path}: not valid TOML: {e}") from None
-    items = list(overrides.items() if isinstance(overrides, dict) else [parse_override(o) for o in overrides or []])
+    items = list(overrides.items() if isinstance(overrides, dict) else
+                 [parse_override(o) if isinstance(o, str) else tuple(o) for o in overrides or []])
     in_3d = raw.pop("in_3d", {})
     if not isinstance(in_3d, dict):
         raise at("in_3d", f"expected a table of the keys a 3D run replaces, got {_type_name(in_3d)}")
@@ -370,7 +395,7 @@ def load(name: str, overrides: list[str] | dict | None = None) -> Case:
     params = _validate(raw, schema, "", at)
     metrics = kind.metric_names(params) if hasattr(kind, "metric_names") else kind.METRICS
     params["gates"] = _validate_gates(gates, metrics, at)
-    case = Case(name=path.stem, path=path, params=params)
+    case = Case(name=path.stem, path=path, params=params, overrides=tuple(items))
     kind.check_case(case)
     return case
 

@@ -1,13 +1,15 @@
 """``sphbench gate``: run (or collect) cases, evaluate absolute and baseline gates, report
 one line per gate, write JUnit XML.
 
-Exit status: 0 every gate holds; 1 a gate is breached; 2 a run failed or went unstable
-(or bad input); 3 nothing to evaluate (no matching cases or results).
+Exit status: 0 every gate holds; 1 a gate is breached; 2 a run failed, went unstable, was
+interrupted or is incomplete (or bad input); 3 nothing to evaluate.
 
-Gates are read from the resolved parameters stored in each results.nc, so ``--from`` judges
-a run by the gates it was made with. A baseline gate compares with the newest completed run
-of the same case and solver in the baseline folder; a missing baseline run is reported as
-skipped, not failed.
+Gates are pinned to the case files as they are now: a stored run is judged by the bounds
+its case file holds today, never by bounds carried in its results, and a ``--set gates.…``
+counts only with ``--allow-overrides``, marked ``overridden``. A baseline gate compares with
+the newest completed run in the baseline folder of the same case, solver, resolved
+parameters, machine (``$SPHBENCH_MACHINE`` or the host name) and thread count; when there is
+none it says so and compares nothing.
 """
 
 from __future__ import annotations
@@ -21,7 +23,8 @@ import xarray as xr
 
 from . import case as case_mod
 from . import gates as gates_mod
-from .case import COST_METRICS, CaseError
+from . import store
+from .case import COST_METRICS, Case, CaseError
 from .gates import GateResult
 
 EXIT_OK, EXIT_BREACH, EXIT_FAILED, EXIT_NOTHING = 0, 1, 2, 3
@@ -35,6 +38,7 @@ class CaseVerdict:
     path: Path
     gates: list[GateResult] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)   # e.g. a missing baseline
+    overrides: list[str] = field(default_factory=list)  # the --set gates.… that changed bounds
 
     @property
     def completed(self) -> bool:
@@ -55,48 +59,79 @@ def _values(ds: xr.Dataset) -> dict[str, float]:
     return vals
 
 
-def newest_completed(folder: Path, case: str, solver: str) -> Path | None:
-    for path in sorted((Path(folder) / "runs" / case / solver).glob("*/results.nc"), reverse=True):
-        with xr.open_dataset(path) as ds:
-            if ds.attrs.get("status") == "completed":
-                return path
-    return None
+def stored_overrides(attrs: dict) -> list[tuple[str, object]]:
+    text = attrs.get("overrides", "")
+    return list(tomllib.loads(text).get("set", {}).items()) if text else []
 
 
-def verdict(path: Path, baseline: Path | None = None) -> CaseVerdict:
-    """Gate verdicts of one results.nc (and against ``baseline`` when given)."""
-    with xr.open_dataset(path) as ds:
-        attrs, values = dict(ds.attrs), _values(ds)
-    v = CaseVerdict(attrs["case"], attrs["solver"], attrs["status"], Path(path))
+def current_case(attrs: dict, gate_overrides: list[str] = ()) -> Case:
+    """The case a stored run was made from, loaded from its case file as it is now, with the
+    run's own ``--set`` overrides except those of gates, then ``gate_overrides``."""
+    name = attrs["case"]
+    try:
+        case_mod.case_path(name)
+        source = name
+    except CaseError:
+        source = attrs.get("case_file", "")
+        if not source.endswith(".toml") or not Path(source).is_file():
+            raise CaseError(f"cannot judge the stored run of {name!r}: no case file of that name") from None
+    kept = [(k, v) for k, v in stored_overrides(attrs) if k.split(".")[0] != "gates"]
+    return case_mod.load(source, [*kept, *(case_mod.parse_override(o) for o in gate_overrides)])
+
+
+def baseline_run(folder: Path, attrs: dict) -> store.StoredRun | None:
+    """The newest completed run in ``folder`` comparable with one of ``attrs``."""
+    def like(r: store.StoredRun) -> bool:
+        a = r.attrs
+        return (r.status == "completed" and a.get("parameters_digest") == attrs.get("parameters_digest")
+                and a.get("machine_id") == attrs.get("machine_id") and a.get("threads") == attrs.get("threads"))
+
+    return store.newest(store.runs(folder, attrs["case"], attrs["solver"]), like)
+
+
+def verdict(run: store.StoredRun, case: Case, baseline: Path | None = None) -> CaseVerdict:
+    """Gate verdicts of one stored run under ``case``'s gates (and against ``baseline``)."""
+    v = CaseVerdict(run.case, run.solver, run.status, run.dir,
+                    overrides=[k for k in case.gate_overrides])
     if not v.completed:
         return v
-    spec = tomllib.loads(attrs["parameters"]).get("gates", {})
-    v.gates = gates_mod.evaluate(spec, values)
+    with xr.open_dataset(run.results) as ds:
+        values = _values(ds)
+    spec = case["gates"]
+    v.gates = gates_mod.evaluate(spec, values, case.gate_overridden)
     if baseline is not None and spec.get("baseline"):
-        base = newest_completed(baseline, v.case, v.solver)
+        base = baseline_run(baseline, run.attrs)
         if base is None:
-            v.notes.append(f"no completed baseline run of {v.case} / {v.solver} in {baseline}: baseline gates skipped")
+            v.notes.append(f"no completed baseline run of {v.case} / {v.solver} with the same parameters, machine "
+                           f"{run.attrs.get('machine_id')!r} and {run.attrs.get('threads')} threads in {baseline}: "
+                           "baseline gates skipped")
         else:
-            with xr.open_dataset(base) as bds:
-                v.gates += gates_mod.evaluate_relative(spec["baseline"], values, _values(bds))
+            with xr.open_dataset(base.results) as bds:
+                v.gates += gates_mod.evaluate_relative(spec["baseline"], values, _values(bds), case.gate_overridden)
     return v
 
 
-def collect(folder: Path, names: list[str], tag: str | None) -> list[Path]:
-    """The newest results.nc of every case (and solver) in ``folder``, filtered by name or tag."""
-    found = {}
-    for path in sorted(Path(folder).glob("runs/*/*/*/results.nc")):
-        case, solver = path.parts[-4], path.parts[-3]
-        found[(case, solver)] = path  # sorted by run id: the last one is the newest
+def judge_stored(run: store.StoredRun, gate_overrides: list[str], baseline: Path | None) -> CaseVerdict:
+    """``gate --from``: a stored run under its case file's current gates."""
+    if not run.complete:
+        return CaseVerdict(run.case, run.solver, run.status, run.dir)
+    try:
+        case = current_case(run.attrs, gate_overrides)
+    except CaseError as e:
+        return CaseVerdict(run.case, run.solver, f"not judged: {e}", run.dir)
+    return verdict(run, case, baseline)
+
+
+def collect(folder: Path, names: list[str], tag: str | None) -> list[store.StoredRun]:
+    """The newest run of every case (and solver) in ``folder``, filtered by name or tag;
+    incomplete runs included."""
     out = []
-    for (case, solver), path in sorted(found.items()):
+    for (case, _), run in sorted(store.latest_per_case(folder).items()):
         if names and case not in names:
             continue
-        if not names and tag:
-            with xr.open_dataset(path) as ds:
-                if tag not in ds.attrs.get("tags", "").split(","):
-                    continue
-        out.append(path)
+        if not names and tag and tag not in run.tags:
+            continue
+        out.append(run)
     return out
 
 
@@ -125,6 +160,9 @@ def junit(verdicts: list[CaseVerdict], path: Path) -> None:
                     ET.SubElement(tc, "error", message=v.status).text = f"{v.path}: {v.status}"
                 continue
             tc = ET.SubElement(suite, "testcase", classname=f"{v.case}.{v.solver}", name=g.metric)
+            if g.overridden:
+                props = ET.SubElement(tc, "properties")
+                ET.SubElement(props, "property", name="overridden", value="; ".join(v.overrides))
             if not g.passed:
                 fails += 1
                 ET.SubElement(tc, "failure", message=f"{v.case}: {g.line()}").text = g.line()
@@ -135,12 +173,10 @@ def junit(verdicts: list[CaseVerdict], path: Path) -> None:
         suite.set("failures", str(fails))
         suite.set("errors", str(errors))
         suite.set("skipped", str(len(v.notes)))
-    ET.ElementTree(root).write(path, encoding="utf-8", xml_declaration=True)
+    ET.indent(root)
+    store.write_text_atomic('<?xml version="1.0" encoding="utf-8"?>\n' + ET.tostring(root, encoding="unicode"), path)
 
 
 def check_names(names: list[str]) -> None:
     for n in names:
         case_mod.case_path(n)  # raises CaseError naming the unknown case
-
-
-__all__ = ["CaseError", "CaseVerdict", "collect", "exit_status", "junit", "select_cases", "verdict"]

@@ -67,6 +67,9 @@ def _parser() -> argparse.ArgumentParser:
     gt.add_argument("--from", dest="from_dir", type=Path, help="judge results in this folder, run nothing")
     gt.add_argument("--baseline", type=Path, help="results folder holding the baseline runs")
     gt.add_argument("--junit", type=Path, help="write JUnit XML here")
+    gt.add_argument("--force", action="store_true", help="rerun even where a run with the same run key is stored")
+    gt.add_argument("--allow-overrides", action="store_true",
+                    help="let --set gates.… change bounds (marked 'overridden' in the table, results and JUnit)")
     gt.add_argument("--quiet", action="store_true")
     st = sub.add_parser("stability", help="stable / unstable / failed over a grid of one or two varied keys",
                         description="Run CASE over the grid of one or two --vary KEY=V1,V2,... (reusing stored "
@@ -90,9 +93,10 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _report(args, console: Console) -> int:
+    from . import store
     from .report import build
 
-    if not list(Path(args.out).glob("runs/*/*/*/results.nc")):
+    if not store.runs(args.out):
         raise CaseError(f"no runs under {args.out}/runs: nothing to report")
     console.print(f"report: {build(args.out, args.title)}")
     return EXIT_OK
@@ -115,38 +119,64 @@ def _stability(args, console: Console) -> int:
     return EXIT_OK
 
 
+def _is_gate_key(override: str) -> bool:
+    return override.partition("=")[0].strip().split(".")[0] == "gates"
+
+
+def _gate_overrides(args, names: list[str]) -> list[str]:
+    """The ``--set gates.…`` of a gate run: refused unless --allow-overrides, and each must
+    name a metric of at least one selected case."""
+    keys = [o for o in args.overrides if _is_gate_key(o)]
+    if keys and not args.allow_overrides:
+        raise CaseError(f"gate: --set {keys[0].partition('=')[0].strip()} rewrites a gate; gates are pinned to "
+                        "the case files (explore with run/sweep, or pass --allow-overrides)")
+    for o in keys:
+        key = o.partition("=")[0].strip()
+        if names and not any(case_mod.accepts(n, key) for n in names):
+            raise CaseError(f"--set {key}: no metric of that name in the kinds of {', '.join(names)}")
+    return keys
+
+
 def _gate(args, console: Console) -> int:
-    from . import ci
-    from .runner import run_case
+    from . import ci, store
+    from .runner import run_or_reuse
 
     ci.check_names(args.cases)
     if args.from_dir is not None:
-        paths = ci.collect(args.from_dir, args.cases, args.tag or (None if args.cases else "ci"))
+        if any(not _is_gate_key(o) for o in args.overrides):
+            raise CaseError("gate --from judges stored runs: only --set gates.… (with --allow-overrides) applies")
+        gate_keys = _gate_overrides(args, args.cases)
+        runs = ci.collect(args.from_dir, args.cases, args.tag or (None if args.cases else "ci"))
+        verdicts = [ci.judge_stored(r, gate_keys, args.baseline) for r in runs]
     else:
-        paths = []
-        for name in ci.select_cases(args.cases, args.tag):
+        names = ci.select_cases(args.cases, args.tag)
+        gate_keys = _gate_overrides(args, names)
+        verdicts = []
+        for name in names:
             keys = [o.partition("=")[0].strip() for o in args.overrides]
             skipped = [k for k in keys if not case_mod.accepts(name, k)]
             if skipped:
                 console.print(f"{name}: --set {', '.join(skipped)} does not apply to this kind, ignored", markup=False)
             case = case_mod.load(name, [o for o, k in zip(args.overrides, keys) if k not in skipped])
-            outcome = run_case(case, args.solver, args.out, console=console, progress=not args.quiet)
-            if not outcome.completed:
+            outcome = run_or_reuse(case, args.solver, args.out, args.force, console=console, progress=not args.quiet)
+            if outcome.reused:
+                console.print(f"{name}: reused {outcome.run_dir} (same run key; --force reruns)", markup=False)
+            elif not outcome.completed:
                 console.print(f"{name}: {outcome.status}", markup=False)
-            paths.append(outcome.results_path)
-    verdicts = [ci.verdict(p, args.baseline) for p in paths]
+            verdicts.append(ci.verdict(store.read(outcome.run_dir), case, args.baseline))
     for v in verdicts:
         if not v.completed:
             console.print(f"{v.case:<16} {'(run)':<30} {v.status}  ERROR", markup=False)
         for g in v.gates:
             console.print(f"{v.case:<16} {g.metric:<30} {g.value:>11.4g}  {g.bound:<34} "
-                          f"{'PASS' if g.passed else 'FAIL'}  margin {g.margin:+.1%}", markup=False)
+                          f"{'PASS' if g.passed else 'FAIL'}  margin {g.margin:+.1%}"
+                          f"{'  overridden' if g.overridden else ''}", markup=False)
         for note in v.notes:
             console.print(f"{v.case:<16} {note}", markup=False)
     n = sum(len(v.gates) for v in verdicts)
     failed = sum(not g.passed for v in verdicts for g in v.gates)
     broken = sum(not v.completed for v in verdicts)
-    console.print(f"total: {n - failed} passed, {failed} failed, {broken} runs failed or unstable, "
+    console.print(f"total: {n - failed} passed, {failed} failed, {broken} runs failed, unstable or incomplete, "
                   f"{len(verdicts)} results", markup=False)
     if args.junit:
         ci.junit(verdicts, args.junit)
@@ -227,7 +257,8 @@ def _summary(outcome, console: Console) -> None:
     for name, value in shown.items():
         g = gates.get(name)
         verdict = "" if g is None else ("[green]PASS[/green]" if g.passed else "[red]FAIL[/red]")
-        table.add_row(name, f"{value:.4g}", ev.units.get(name, ""), g.bound if g else "", verdict)
+        bound = "" if g is None else g.bound + (" (overridden)" if g.overridden else "")
+        table.add_row(name, f"{value:.4g}", ev.units.get(name, ""), bound, verdict)
     console.print(table)
     c = outcome.cost
     phys = outcome.case.params.get("physics")
@@ -272,9 +303,20 @@ def _run(args, console: Console) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from .runner import Interrupted, raise_on_sigterm
+    from .store import StoreError
+
     args = _parser().parse_args(argv)
     console = Console()
+    if not console.is_terminal:  # a CI log or a pipe: whole lines, never wrapped at 80 columns
+        console = Console(soft_wrap=True, width=max(console.width, 250))
     err = Console(stderr=True)
+
+    def fail(msg: str) -> int:
+        err.print(f"error: {msg}", markup=False, highlight=False, soft_wrap=True)
+        return EXIT_ERROR
+
+    restore = raise_on_sigterm()
     try:
         if args.verb == "list":
             return _list(args.what, console)
@@ -287,12 +329,31 @@ def main(argv: list[str] | None = None) -> int:
         if args.verb == "report":
             return _report(args, console)
         return _run(args, console)
-    except (CaseError, SolverError) as e:
-        err.print(f"error: {e}", markup=False, highlight=False, soft_wrap=True)
-        return EXIT_ERROR
+    except (CaseError, SolverError, StoreError) as e:
+        return fail(str(e))
+    except OSError as e:  # a folder or file that cannot be read or written
+        where = f"{e.filename}: " if e.filename else ""
+        return fail(f"{where}{e.strerror or e}")
+    except Interrupted as e:
+        if e.outcome is not None:
+            err.print(f"{e.outcome.case.name}: {e.outcome.status}; results kept: {e.outcome.results_path}",
+                      markup=False, highlight=False, soft_wrap=True)
+        else:
+            err.print(f"interrupted by {e}", markup=False)
+        return 128 + e.signum
     except KeyboardInterrupt:
-        err.print("interrupted")
+        err.print("interrupted by SIGINT", markup=False)
         return 130
+    except Exception as e:  # a bug: still one line and exit 2 (exit 1 means a breached gate)
+        import tempfile
+        import traceback
+
+        fd, path = tempfile.mkstemp(prefix="sphbench-traceback-", suffix=".txt")
+        with open(fd, "w") as f:
+            f.write(traceback.format_exc())
+        return fail(f"internal error {type(e).__name__}: {e} (traceback: {path}; please report it)")
+    finally:
+        restore()
 
 
 if __name__ == "__main__":

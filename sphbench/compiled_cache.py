@@ -10,20 +10,17 @@ The setting is process-wide: a plugin's own cached numba functions land in the s
 
 from __future__ import annotations
 
-import hashlib
 import os
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent
+from .identity import source_digest
+
 COMPILED = ("kernels.py", "neighbors.py", "sdf.py", "solvers/reference/physics.py")
 
 
-def cache_dir(root: Path = ROOT) -> Path:
-    digest = hashlib.sha256()
-    for name in COMPILED:
-        digest.update((root / name).read_bytes())
+def cache_dir(compiled=COMPILED) -> Path:
     base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return base / "sphbench" / "numba" / digest.hexdigest()[:16]
+    return base / "sphbench" / "numba" / source_digest(compiled)
 
 
 def configure() -> None:

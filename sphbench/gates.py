@@ -13,19 +13,26 @@ class GateResult:
     bound: str        # e.g. "<= 0.03"
     passed: bool
     margin: float     # relative distance to the bound; negative when breached
+    overridden: bool = False  # the bound came from a --set, not from the case file
 
     def line(self) -> str:
         verdict = "PASS" if self.passed else "FAIL"
-        return f"{self.metric} = {self.value:.4g} (bound {self.bound}): {verdict}, margin {self.margin:+.1%}"
+        return (f"{self.metric} = {self.value:.4g} (bound {self.bound}{', overridden' if self.overridden else ''}): "
+                f"{verdict}, margin {self.margin:+.1%}")
 
 
 def _rel(x: float, ref: float) -> float:
     return x / abs(ref) if ref else x
 
 
-def evaluate(gates: dict, metrics: dict[str, float]) -> list[GateResult]:
+def _never(name: str) -> bool:
+    return False
+
+
+def evaluate(gates: dict, metrics: dict[str, float], overridden=_never) -> list[GateResult]:
     """One result per absolute gate (``baseline`` is skipped: see ``evaluate_relative``);
-    a missing or non-finite metric fails its gate."""
+    a missing or non-finite metric fails its gate. ``overridden(name)``: the bound came from
+    a ``--set``."""
     out = []
     for metric, spec in gates.items():
         if metric == "baseline":
@@ -41,11 +48,13 @@ def evaluate(gates: dict, metrics: dict[str, float]) -> list[GateResult]:
             bound = f"in [{lo:g}, {hi:g}]"
             margin = min(value - lo, hi - value) / (abs(hi - lo) or 1.0)
         passed = math.isfinite(value) and margin >= 0
-        out.append(GateResult(metric, value, bound, passed, margin if math.isfinite(margin) else -math.inf))
+        out.append(GateResult(metric, value, bound, passed, margin if math.isfinite(margin) else -math.inf,
+                              overridden(metric)))
     return out
 
 
-def evaluate_relative(spec: dict[str, str], values: dict[str, float], base: dict[str, float]) -> list[GateResult]:
+def evaluate_relative(spec: dict[str, str], values: dict[str, float], base: dict[str, float],
+                      overridden=_never) -> list[GateResult]:
     """Gates against a baseline run: '+N%' may not grow more than N %, '-N%' may not drop more."""
     out = []
     for metric, rule in spec.items():
@@ -58,5 +67,7 @@ def evaluate_relative(spec: dict[str, str], values: dict[str, float], base: dict
             b = ref * (1 - pct)
             bound, margin = f">= {b:.4g} (baseline {ref:.4g} {rule})", _rel(value - b, b)
         passed = math.isfinite(value) and math.isfinite(ref) and margin >= 0
-        out.append(GateResult(f"{metric} vs baseline", value, bound, passed, margin if math.isfinite(margin) else -math.inf))
+        name = f"{metric} vs baseline"
+        out.append(GateResult(name, value, bound, passed, margin if math.isfinite(margin) else -math.inf,
+                              overridden(name)))
     return out

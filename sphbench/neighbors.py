@@ -1,6 +1,7 @@
 """Neighbour search by spatial hashing (seed note, section 3).
 
-Space is cut into cells of edge >= h; each cell's integer coordinates are hashed into a
+Space is cut into cells whose edge is at least the search radius (``grid``), so every pair
+closer than it lies in adjacent cells; each cell's integer coordinates are hashed into a
 table (Teschner et al. 2003, "Optimized spatial hashing for collision detection of
 deformable objects"), and particles are counting-sorted by bucket so a bucket's particles
 are contiguous. The neighbours of i are found in the 3^d cells around its own. Two cells can
@@ -8,7 +9,8 @@ share a bucket; buckets are visited once each per particle and every candidate's
 is checked, so a collision costs time, never correctness.
 
 Periodic axes (``period[k] > 0``) wrap cell coordinates modulo the number of cells along
-that axis and use the minimum-image displacement; the period must be at least 2h.
+that axis and use the minimum-image displacement; the period must be at least twice the
+kernel support (``check_period``).
 """
 
 from __future__ import annotations
@@ -24,13 +26,26 @@ def table_size(n: int) -> int:
     return 1 << max(6, int(2 * max(n, 1) - 1).bit_length())
 
 
-def cell_geometry(h: float, period: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Cell edge per axis and cell count per periodic axis (0 on open axes)."""
+def check_period(support: float, period: np.ndarray) -> None:
+    """A periodic length below two kernel supports would let a particle see two images of one
+    neighbour."""
     period = np.asarray(period, dtype=np.float64)
-    if np.any((period > 0) & (period < 2 * h)):
-        raise ValueError(f"a periodic length must be at least twice the support radius {h:g}")
-    ncell = np.where(period > 0, np.floor(period / h), 0).astype(np.int64)
-    edge = np.where(period > 0, period / np.maximum(ncell, 1), h)
+    if np.any((period > 0) & (period < 2 * support)):
+        raise ValueError(f"a periodic length must be at least twice the support radius {support:g}")
+
+
+@njit(cache=True)
+def grid(reach, period):
+    """Cell edge per axis (never below ``reach``) and cell count per periodic axis (0 on open
+    axes). Every search derives its cells from its own radius here, so a pair within reach
+    is always in the 3^d cells around a particle's own."""
+    dim = period.size
+    edge = np.full(dim, reach)
+    ncell = np.zeros(dim, dtype=np.int64)
+    for k in range(dim):
+        if period[k] > 0.0:
+            ncell[k] = max(1, int(np.floor(period[k] / reach)))
+            edge[k] = period[k] / ncell[k]
     return edge, ncell
 
 
@@ -158,17 +173,19 @@ def _neighbors_of(i, pos, cells, start, mask, ncell, period, h2, noff, dim, maxn
 
 
 class CellList:
-    """Bucket-sorted view of a particle set; ``order`` maps sorted index -> input index."""
+    """Bucket-sorted view of a particle set for a search radius ``reach``; ``order`` maps
+    sorted index -> input index."""
 
-    def __init__(self, positions: np.ndarray, h: float, period=None, origin=None):
+    def __init__(self, positions: np.ndarray, reach: float, period=None, origin=None):
         pos = np.ascontiguousarray(positions, dtype=np.float64)
         n, dim = pos.shape
-        self.h = float(h)
+        self.h = float(reach)
         self.period = np.zeros(dim) if period is None else np.asarray(period, dtype=np.float64)
+        check_period(self.h, self.period)
         self.origin = pos.min(axis=0) if origin is None else np.asarray(origin, dtype=np.float64)
         if n == 0:
             self.origin = np.zeros(dim)
-        edge, self.ncell = cell_geometry(self.h, self.period)
+        edge, self.ncell = grid(self.h, self.period)
         self.mask = table_size(n) - 1
         cells, buckets = hash_particles(pos, self.origin, edge, self.ncell, self.mask)
         self.order, self.start = counting_sort(buckets, self.mask + 1)

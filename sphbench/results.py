@@ -1,58 +1,72 @@
-"""results.nc: one xarray Dataset per run, its on-disk layout, and provenance.
+"""results.nc: one xarray Dataset per run, with its provenance.
 
-Layout: ``<out>/runs/<case>/<solver>/<run-id>/results.nc`` beside ``vtk/``. The Dataset
-holds scalar metrics (0-d variables, ``attrs["role"] = "metric"``), the metric series over
-``time`` (role "series"), the validation's reference profiles, the time step of every step
-(``dt`` over ``step``), the gate verdicts (over ``gate``) and, as attributes, the case and its
-resolved parameters (TOML), solver and version, status, cost and provenance.
+The Dataset holds scalar metrics (0-d variables, ``attrs["role"] = "metric"``), the metric
+series over ``time`` (role "series"), the validation's reference profiles, the time step of
+every step (``dt`` over ``step``), the gate verdicts (over ``gate``) and, as attributes, the
+case and its resolved parameters (TOML), the ``--set`` overrides, solver, identity and
+options, run key, status, cost and provenance (sphbench version, git commit and whether the
+tree was dirty, machine). Where the file lives is ``sphbench.store``'s business.
 """
 
 from __future__ import annotations
 
 import os
 import platform
+import socket
 import subprocess
 import tempfile
 import time
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
+import tomli_w
 import xarray as xr
 
 from . import __version__
-from .case import ROOT, Case
+from .case import Case
 from .gates import GateResult
+from .identity import PACKAGE
 
 
-def new_run_dir(out: Path, case: Case, solver: str) -> Path:
-    """A fresh run folder: ``<UTC timestamp>-<parameter digest>``, never an existing one."""
-    base = Path(out) / "runs" / case.name / solver
-    stamp = time.strftime("%Y%m%dT%H%M%S", time.gmtime())
-    for k in range(1000):
-        d = base / f"{stamp}-{case.digest()}{f'-{k}' if k else ''}"
-        try:
-            d.mkdir(parents=True, exist_ok=False)
-            return d
-        except FileExistsError:
-            continue
-    raise RuntimeError(f"cannot create a run folder under {base}")
-
-
-def git_commit() -> str:
+@lru_cache(maxsize=None)
+def git_commit() -> tuple[str, bool | None]:
+    """(commit, dirty) of the sphbench checkout this code runs from; ("none", None) when it
+    runs from an installed package (a parent repository is not sphbench's)."""
+    top = PACKAGE.parent
+    if not (top / ".git").exists():
+        return "none", None
     try:
-        out = subprocess.run(["git", "-C", str(ROOT), "describe", "--always", "--dirty", "--abbrev=12"],
-                             capture_output=True, text=True, timeout=5)
-        return out.stdout.strip() or "unknown"
+        head = subprocess.run(["git", "-C", str(top), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5)
+        diff = subprocess.run(["git", "-C", str(top), "diff", "--quiet", "HEAD", "--"], capture_output=True, timeout=5)
     except (OSError, subprocess.SubprocessError):
-        return "unknown"
+        return "unknown", None
+    return (head.stdout.strip() or "unknown"), diff.returncode != 0
+
+
+def machine_id() -> str:
+    """The name baselines are matched by: ``$SPHBENCH_MACHINE``, else the host name."""
+    return os.environ.get("SPHBENCH_MACHINE") or socket.gethostname()
 
 
 def machine() -> str:
     return f"{platform.node()} ({platform.machine()}, {os.cpu_count()} cpus, {platform.python_implementation()} {platform.python_version()})"
 
 
-def dataset(case: Case, solver: str, solver_version: str, status: str, evaluation, gates: list[GateResult],
-            cost: dict, dt: np.ndarray) -> xr.Dataset:
+def _attr(v):
+    """netCDF attribute value: integers stay integers, numbers floats, the rest text."""
+    if isinstance(v, (bool, np.bool_)):
+        return int(v)
+    if isinstance(v, (int, np.integer)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        return float(v)
+    return str(v)
+
+
+def dataset(case: Case, run: dict, status: str, evaluation, gates: list[GateResult], cost: dict,
+            dt: np.ndarray) -> xr.Dataset:
+    """``run``: solver, solver_identity, solver_options (dict), run_key, kind_identity."""
     ds = evaluation.profiles.copy() if evaluation is not None else xr.Dataset()
     if evaluation is not None:
         units = evaluation.units
@@ -64,19 +78,29 @@ def dataset(case: Case, solver: str, solver_version: str, status: str, evaluatio
                                                 attrs={"role": "series", "units": units.get(name, "")})
     ds["dt"] = xr.DataArray(np.asarray(dt, float), dims="step", attrs={"units": "s", "long_name": "time step"})
     if gates:
-        ds = ds.assign_coords(gate=("gate", [g.metric for g in gates]))
-        ds["gate_value"] = ("gate", [g.value for g in gates])
-        ds["gate_bound"] = ("gate", [g.bound for g in gates])
-        ds["gate_passed"] = ("gate", np.array([int(g.passed) for g in gates], dtype=np.int8))
-        ds["gate_margin"] = ("gate", [g.margin for g in gates])
+        ds = ds.assign_coords(gate=("gate", [g.metric for g in gates], {"long_name": "gated metric"}))
+        ds["gate_value"] = ("gate", [g.value for g in gates], {"long_name": "metric value judged"})
+        ds["gate_bound"] = ("gate", [g.bound for g in gates], {"long_name": "bound, as written"})
+        ds["gate_passed"] = ("gate", np.array([int(g.passed) for g in gates], dtype=np.int8),
+                             {"long_name": "1 the bound holds, 0 it is breached"})
+        ds["gate_margin"] = ("gate", [g.margin for g in gates],
+                             {"long_name": "relative distance to the bound, negative when breached"})
+        ds["gate_overridden"] = ("gate", np.array([int(g.overridden) for g in gates], dtype=np.int8),
+                                 {"long_name": "1 the bound was rewritten by --set, 0 it is the case file's"})
+    commit, dirty = git_commit()
     ds.attrs.update({
-        "case": case.name, "kind": case.kind, "description": case.params["description"],
+        "case": case.name, "case_file": str(case.path), "kind": case.kind, "description": case.params["description"],
         "tags": ",".join(case.tags), "parameters": case.toml(), "parameters_digest": case.digest(),
-        "solver": solver, "solver_version": solver_version, "status": status,
-        "sphbench_version": __version__, "git_commit": git_commit(), "machine": machine(),
+        "overrides": case.overrides_toml(), "gate_overrides": ",".join(case.gate_overrides),
+        "solver": run["solver"], "solver_version": run["solver_identity"],
+        "solver_options": tomli_w.dumps(run["solver_options"]), "kind_identity": run["kind_identity"],
+        "run_key": run["run_key"], "status": status,
+        "sphbench_version": __version__, "git_commit": commit,
+        "git_dirty": "unknown" if dirty is None else ("yes" if dirty else "no"),
+        "machine": machine(), "machine_id": machine_id(),
         "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     })
-    ds.attrs.update({k: (float(v) if isinstance(v, (int, float, np.floating)) else str(v)) for k, v in cost.items()})
+    ds.attrs.update({k: _attr(v) for k, v in cost.items()})
     return ds
 
 
@@ -93,4 +117,3 @@ def write_atomic(ds: xr.Dataset, path: Path) -> Path:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
-

@@ -1,16 +1,24 @@
 """Run one case on one solver: build the scene, step to every output, observe, write results.
 
-The run is advanced in chunks sized to take about a quarter second of wall time each, so
-the progress bar moves and a blow-up is seen promptly; a frame the ``watchdog`` or the
-``KineticEnergyWatch`` rejects (or a solver that raises ``SolverBlewUp``) ends the run as
-``unstable: <reason> at t = <time>``, with everything observed so far still written.
+The solver is asked for the observation times the case fixes (outputs and samples) and
+nothing else, so wall time and load never change what it computes. A solver whose
+``advance(t, monitor)`` takes a monitor calls it between steps at points of its own
+choosing that do not depend on wall time (the reference solver: every N steps, N from the
+particle count); there, and at every observation, the progress bar moves, budgets are
+checked, and a frame the ``watchdog`` or the ``KineticEnergyWatch`` rejects (or a solver
+that raises ``SolverBlewUp``) ends the run as ``unstable: <reason> at t = <time>``.
+SIGINT and SIGTERM end it as ``interrupted by SIG… at t = <time>``. Whatever ends a run,
+``results.nc`` is written with what was observed.
 """
 
 from __future__ import annotations
 
+import inspect
 import math
+import signal
 import time
 import traceback
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,13 +27,11 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from . import gates as gates_mod
-from . import results, solvers
+from . import identity, results, solvers, store
 from .case import Case
 from .solvers import SolverBlewUp, SolverError
 from .validations import get_kind
 from .vtk import VtkSeries
-
-_CHUNK_WALL = 0.25  # s of wall time per advance() call, for progress and watchdog
 
 
 @dataclass
@@ -38,10 +44,32 @@ class RunOutcome:
     cost: dict
     run_dir: Path
     results_path: Path
+    reused: bool = False
 
     @property
     def completed(self) -> bool:
         return self.status == "completed"
+
+
+class Interrupted(BaseException):
+    """SIGINT or SIGTERM ended the work; ``outcome`` is the run it ended (results written)."""
+
+    def __init__(self, signum: int, outcome: RunOutcome | None = None):
+        super().__init__(signal.Signals(signum).name)
+        self.signum, self.outcome = signum, outcome
+
+
+def raise_on_sigterm():
+    """Make SIGTERM (a CI timeout, a scheduler) end a run like Ctrl-C does, results kept;
+    returns the function that puts the previous handler back."""
+    def handler(signum, frame):
+        raise Interrupted(signum)
+
+    try:
+        old = signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread: signals are not ours to handle
+        return lambda: None
+    return lambda: signal.signal(signal.SIGTERM, old)
 
 
 DENSITY_RATIO = (0.5, 2.0)  # rho/rho0 outside this is no longer weakly compressible flow
@@ -146,7 +174,7 @@ def _guarded(solver_name: str, run_dir: Path, call, *args):
     it becomes a SolverError naming the solver, and the traceback goes beside the results."""
     try:
         return call(*args)
-    except SolverError:
+    except (SolverError, _Budget):
         raise
     except Exception as e:
         path = run_dir / "solver-traceback.txt"
@@ -154,60 +182,117 @@ def _guarded(solver_name: str, run_dir: Path, call, *args):
         raise SolverError(f"solver {solver_name!r} raised {type(e).__name__}: {e} (traceback: {path})") from e
 
 
+class _Monitor:
+    """Called with each frame the solver shows between steps, and at every observation:
+    watchdog, resting-flow watch, budgets, progress. Raises to end the run."""
+
+    def __init__(self, scene, solver, bar, max_wall, max_steps):
+        self.scene, self.solver, self.bar = scene, solver, bar
+        self.max_wall, self.max_steps = max_wall, max_steps
+        self.at_rest = KineticEnergyWatch(scene)
+        self.wall0 = time.perf_counter()
+        self.t = 0.0
+
+    def __call__(self, frame) -> None:
+        self.t = frame.time
+        reason = watchdog(frame, self.scene) or self.at_rest(frame)
+        if reason:
+            raise SolverBlewUp(reason, frame.time)
+        st = self.solver.stats()
+        if self.max_wall is not None and time.perf_counter() - self.wall0 > self.max_wall:
+            raise _Budget(f"wall time above {self.max_wall:g} s at t = {frame.time:.6g} s")
+        if self.max_steps is not None and st.steps > self.max_steps:
+            raise _Budget(f"more than {self.max_steps} steps at t = {frame.time:.6g} s")
+        self.bar.update(frame.time, st.steps, frame.positions.shape[0] * st.steps / max(st.stepping_s, 1e-9))
+
+
+def _takes_monitor(solver) -> bool:
+    try:
+        return "monitor" in inspect.signature(solver.advance).parameters
+    except (TypeError, ValueError):
+        return False
+
+
+@contextmanager
+def _signals_held():
+    """Hold SIGINT and SIGTERM while results are written: a second Ctrl-C waits until after."""
+    held = {signal.SIGINT, signal.SIGTERM}
+    try:
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    except (AttributeError, OSError, ValueError):
+        old = None
+    try:
+        yield
+    finally:
+        if old is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def identify(case: Case, solver_name: str) -> tuple[object, dict]:
+    """The solver instance for ``case`` and the run's identity (solver, identity, options,
+    kind identity, run key); raises CaseError/SolverError before anything runs."""
+    kind = get_kind(case.kind)
+    kind_identity = getattr(kind, "IDENTITY", None) or identity.kind(kind.__file__)
+    if not getattr(kind, "SIMULATES", True):
+        solver, name, version = None, NO_SOLVER, "-"
+    else:
+        solver_cls = solvers.get(solver_name)
+        solver, name = solver_cls(case["solver"]), solver_name
+        version = solver.version()
+    return solver, {"solver": name, "solver_identity": version, "solver_options": dict(case.params.get("solver", {})),
+                    "kind_identity": kind_identity,
+                    "run_key": store.run_key(case.digest(), kind_identity, name, version)}
+
+
+def run_or_reuse(case: Case, solver_name: str = "reference", out: Path = Path("reports"), force: bool = False,
+                 reuse=store.REUSABLE, **kwargs) -> RunOutcome:
+    """A stored run with the same run key (and a status in ``reuse``), else a new run."""
+    if not force:
+        _, ident = identify(case, solver_name)
+        found = store.find(out, case.name, ident["solver"], ident["run_key"], reuse)
+        if found is not None:
+            return RunOutcome(case, ident["solver"], found.status, None, [], {}, found.dir, found.results, reused=True)
+    return run_case(case, solver_name, out, **kwargs)
+
+
 def run_case(case: Case, solver_name: str = "reference", out: Path = Path("reports"),
              console: Console | None = None, progress: bool = True,
              max_wall: float | None = None, max_steps: int | None = None) -> RunOutcome:
-    """Run ``case`` on ``solver_name``; raises CaseError/SolverError before anything starts.
+    """Run ``case`` on ``solver_name``; raises CaseError/SolverError before anything starts,
+    and ``Interrupted`` (after writing results) on SIGINT or SIGTERM.
 
     ``max_wall`` (s) and ``max_steps`` end a run as ``failed: budget ...`` instead of letting
-    it run on (checked after every chunk of steps).
+    it run on.
     """
     console = console or Console()
     kind = get_kind(case.kind)
-    if not getattr(kind, "SIMULATES", True):
-        return _evaluate_only(case, kind, out)
+    solver, ident = identify(case, solver_name)
+    if solver is None:
+        return _evaluate_only(case, kind, out, ident)
     scene = kind.build_scene(case)
-    solver_cls = solvers.get(solver_name)
-    missing = solver_cls.capabilities.missing(scene.requirements())
+    missing = solver.capabilities.missing(scene.requirements())
     if missing:
         raise SolverError(f"solver {solver_name!r} cannot run case {case.name!r}: {'; '.join(missing)}")
-    solver = solver_cls(case["solver"])
     observer = kind.Observer(case, scene)
-    run_dir = results.new_run_dir(out, case, solver_name)
+    run_dir = store.new_run(out, case.name, solver_name, ident["run_key"], {"tags": case.tags})
     series = VtkSeries(run_dir / "vtk")
     status = "completed"
     n = scene.n_particles
     frame = None
-    at_rest = KineticEnergyWatch(scene)
+    interrupted = None
     wall0 = time.perf_counter()
     bar = _Progress(console, progress, f"{case.name} / {solver_name}", scene.end_time)
+    monitor = _Monitor(scene, solver, bar, max_wall, max_steps)
+    advance_args = (monitor,) if _takes_monitor(solver) else ()
     try:
         _guarded(solver_name, run_dir, solver.start, scene)
         frame = _guarded(solver_name, run_dir, solver.advance, 0.0)
         observer.observe(frame)
         series.write(frame)
-        t = 0.0
         times, is_output = scene.observation_times()
-        chunk = times[0] / 4
         for t_out, write in zip(times, is_output):
-            while t < t_out:
-                target = min(t_out, t + chunk)
-                if t_out - target < 1e-9 * t_out:
-                    target = t_out
-                tic = time.perf_counter()
-                frame = _guarded(solver_name, run_dir, solver.advance, target)
-                elapsed = time.perf_counter() - tic
-                t = target
-                reason = watchdog(frame, scene) or at_rest(frame)
-                if reason:
-                    raise SolverBlewUp(reason, frame.time)
-                chunk *= min(2.0, max(0.5, _CHUNK_WALL / max(elapsed, 1e-6)))
-                st = solver.stats()
-                if max_wall is not None and time.perf_counter() - wall0 > max_wall:
-                    raise _Budget(f"wall time above {max_wall:g} s at t = {t:.6g} s")
-                if max_steps is not None and st.steps > max_steps:
-                    raise _Budget(f"more than {max_steps} steps at t = {t:.6g} s")
-                bar.update(t, st.steps, n * st.steps / max(st.stepping_s, 1e-9))
+            frame = _guarded(solver_name, run_dir, solver.advance, float(t_out), *advance_args)
+            monitor(frame)
             observer.observe(frame)
             if write:
                 series.write(frame)
@@ -217,44 +302,55 @@ def run_case(case: Case, solver_name: str = "reference", out: Path = Path("repor
         status = f"failed: {e}"
     except _Budget as e:
         status = f"failed: budget: {e}"
+    except (KeyboardInterrupt, Interrupted) as e:
+        interrupted = e.signum if isinstance(e, Interrupted) else signal.SIGINT
+        status = f"interrupted by {signal.Signals(interrupted).name} at t = {monitor.t:.6g} s"
     finally:
         bar.close()
+    with _signals_held():
+        outcome = _finish(case, solver, ident, status, observer, frame, n, scene, wall0, run_dir)
+    if interrupted is not None:
+        raise Interrupted(interrupted, outcome)
+    return outcome
+
+
+def _finish(case, solver, ident, status, observer, frame, n, scene, wall0, run_dir) -> RunOutcome:
     st = solver.stats()
     if frame is not None:
         n = frame.positions.shape[0]  # a solver may seed its own particles (splishsplash does)
     evaluation = observer.result() if observer.times else None
-    gate_results = gates_mod.evaluate(case["gates"], evaluation.metrics if evaluation else {})
+    gate_results = gates_mod.evaluate(case["gates"], evaluation.metrics if evaluation else {}, case.gate_overridden)
     cost = {
         "wall_time_s": time.perf_counter() - wall0,
         "compile_s": st.compile_s,
         "stepping_s": st.stepping_s,
-        "steps": st.steps,
-        "n_particles": n,
+        "steps": int(st.steps),
+        "n_particles": int(n),
         "spacing_m": scene.spacing,
         "particle_steps_per_s": n * st.steps / st.stepping_s if st.stepping_s > 0 else math.nan,
         "simulated_s": float(observer.times[-1]) if observer.times else 0.0,
-        "threads": st.threads,
+        "threads": int(st.threads),
         "dt_min": st.dt_min,
         "dt_max": st.dt_max,
         "dt_limiters": ", ".join(f"{k}={v}" for k, v in st.dt_limiter_counts.items()),
     }
     dt = solver.time_steps() if hasattr(solver, "time_steps") else np.empty(0)
-    ds = results.dataset(case, solver_name, solver.version(), status, evaluation, gate_results, cost, dt)
-    path = results.write_atomic(ds, run_dir / "results.nc")
-    return RunOutcome(case, solver_name, status, evaluation, gate_results, cost, run_dir, path)
-
+    ds = results.dataset(case, ident, status, evaluation, gate_results, cost, dt)
+    path = results.write_atomic(ds, run_dir / store.RESULTS)
+    return RunOutcome(case, ident["solver"], status, evaluation, gate_results, cost, run_dir, path)
 
 
 NO_SOLVER = "none"  # run folder of kinds that run no solver (kernels)
 
 
-def _evaluate_only(case: Case, kind, out: Path) -> RunOutcome:
+def _evaluate_only(case: Case, kind, out: Path, ident: dict) -> RunOutcome:
     """A kind that measures without simulating: evaluate, gate, write results.nc."""
     wall0 = time.perf_counter()
-    run_dir = results.new_run_dir(out, case, NO_SOLVER)
+    run_dir = store.new_run(out, case.name, NO_SOLVER, ident["run_key"], {"tags": case.tags})
     evaluation = kind.evaluate(case)
-    gate_results = gates_mod.evaluate(case["gates"], evaluation.metrics)
+    gate_results = gates_mod.evaluate(case["gates"], evaluation.metrics, case.gate_overridden)
     cost = {"wall_time_s": time.perf_counter() - wall0}
-    ds = results.dataset(case, NO_SOLVER, "-", "completed", evaluation, gate_results, cost, np.empty(0))
-    path = results.write_atomic(ds, run_dir / "results.nc")
+    ds = results.dataset(case, ident, "completed", evaluation, gate_results, cost, np.empty(0))
+    with _signals_held():
+        path = results.write_atomic(ds, run_dir / store.RESULTS)
     return RunOutcome(case, NO_SOLVER, "completed", evaluation, gate_results, cost, run_dir, path)

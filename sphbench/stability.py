@@ -1,8 +1,8 @@
 """``sphbench stability``: a grid of runs over one or two varied keys, each judged stable,
 unstable (with the time it happened) or failed, with the error of every stable run.
 
-Runs are stored and reused like a sweep's (an identical earlier run is reused whatever its
-status). The map is printed and written to ``<out>/stability/<case>-<digest>.nc``.
+Runs are stored and reused like a sweep's (by run key; a completed or unstable run is
+reused, a budget failure is rerun). The map is printed and written to ``<out>/stability/<case>-<digest>.nc``.
 """
 
 from __future__ import annotations
@@ -44,8 +44,7 @@ def stability_map(name: str, varies: list[str], solver: str = "reference", out: 
         raise case_mod.CaseError("stability needs one or two --vary KEY=V1,V2,...")
     axes = [split_values(v) for v in varies]
     # fixed overrides are one-valued axes after the varied ones: the product order is unchanged
-    runs = run_sweep(name, [*varies, *fixed], solver, out, console=console, progress=progress,
-                     reuse_any_status=True, **budget)
+    runs = run_sweep(name, [*varies, *fixed], solver, out, console=console, progress=progress, **budget)
     metric = error_metric(name)
     shape = tuple(len(vals) for _, vals in axes)
     status = np.empty(shape, dtype=object)

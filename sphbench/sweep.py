@@ -1,8 +1,8 @@
 """``sphbench sweep``: the product of listed override values, each run stored as usual,
 then every metric against particle spacing with the fitted order of convergence.
 
-A run already in the results folder with the same resolved parameters (digest), solver
-and solver version, and status ``completed`` is reused instead of rerun (``force`` reruns).
+A run already in the results folder with the same run key (``sphbench.store``) and a
+deterministic verdict (completed or unstable) is reused instead of rerun (``force`` reruns).
 """
 
 from __future__ import annotations
@@ -12,11 +12,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import xarray as xr
 
-from . import case as case_mod, solvers
+from . import case as case_mod, store
 from .case import CaseError, parse_override
-from .runner import run_case
+from .runner import run_or_reuse
 
 SPACING_KEY = "resolution.particles_across"
 
@@ -56,41 +55,23 @@ class SweepRun:
     path: Path
 
 
-def find_existing(out: Path, case, solver: str, version: str, any_status: bool = False) -> Path | None:
-    """The newest stored run of ``case`` with identical parameters and solver version
-    (completed only, unless ``any_status``)."""
-    for path in sorted((Path(out) / "runs" / case.name / solver).glob("*/results.nc"), reverse=True):
-        with xr.open_dataset(path) as ds:
-            a = ds.attrs
-            if (a.get("parameters_digest") == case.digest() and a.get("solver_version") == version
-                    and (any_status or a.get("status") == "completed")):
-                return path
-    return None
-
-
-def _from_file(path: Path, overrides: dict, reused: bool) -> SweepRun:
-    with xr.open_dataset(path) as ds:
-        metrics = {k: float(v.item()) for k, v in ds.data_vars.items() if v.attrs.get("role") == "metric"}
-        return SweepRun(overrides, float(ds.attrs.get("spacing_m", np.nan)), ds.attrs["status"], metrics,
-                        float(ds.attrs["wall_time_s"]), reused, path)
+def _from_run(run: store.StoredRun, overrides: dict, reused: bool) -> SweepRun:
+    ds = run.open()
+    metrics = {k: float(v.item()) for k, v in ds.data_vars.items() if v.attrs.get("role") == "metric"}
+    return SweepRun(overrides, float(ds.attrs.get("spacing_m", np.nan)), ds.attrs["status"], metrics,
+                    float(ds.attrs["wall_time_s"]), reused, run.results)
 
 
 def run_sweep(name: str, sets: list[str], solver: str = "reference", out: Path = Path("reports"),
-              force: bool = False, console=None, progress: bool = True, reuse_any_status: bool = False,
-              **budget) -> list[SweepRun]:
-    """Run (or reuse) every combination; ``budget`` is passed to ``run_case``."""
+              force: bool = False, console=None, progress: bool = True, **budget) -> list[SweepRun]:
+    """Run (or reuse, by run key) every combination; ``budget`` is passed to ``run_case``."""
     axes = [split_values(s) for s in sets]
-    version = solvers.get(solver)().version()
     runs = []
     for combo in itertools.product(*[vals for _, vals in axes]):
         overrides = {k: v for (k, _), v in zip(axes, combo)}
         case = case_mod.load(name, overrides)
-        existing = None if force else find_existing(out, case, solver, version, reuse_any_status)
-        if existing is not None:
-            runs.append(_from_file(existing, overrides, reused=True))
-            continue
-        outcome = run_case(case, solver, out, console=console, progress=progress, **budget)
-        runs.append(_from_file(outcome.results_path, overrides, reused=False))
+        outcome = run_or_reuse(case, solver, out, force, console=console, progress=progress, **budget)
+        runs.append(_from_run(store.read(outcome.run_dir), overrides, outcome.reused))
     return runs
 
 

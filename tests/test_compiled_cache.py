@@ -6,17 +6,19 @@ import shutil
 import pytest
 
 from sphbench import compiled_cache
+from sphbench.identity import PACKAGE
 
 
 def test_an_edit_to_any_compiled_module_moves_the_cache(tmp_path):
-    for name in compiled_cache.COMPILED:
-        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy(compiled_cache.ROOT / name, tmp_path / name)
-    before = compiled_cache.cache_dir(tmp_path)
+    copies = [tmp_path / name for name in compiled_cache.COMPILED]
+    for name, copy in zip(compiled_cache.COMPILED, copies):
+        copy.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(PACKAGE / name, copy)
+    before = compiled_cache.cache_dir(copies)
     assert before == compiled_cache.cache_dir()  # same sources, same folder
     with open(tmp_path / "neighbors.py", "a") as f:
         f.write("\n# an edit in a callee of physics.py\n")
-    assert compiled_cache.cache_dir(tmp_path) != before
+    assert compiled_cache.cache_dir(copies) != before
 
 
 @pytest.mark.skipif(bool(os.environ.get("NUMBA_CACHE_DIR")), reason="NUMBA_CACHE_DIR is set: the user's choice")

@@ -16,7 +16,7 @@ QUICK = ["--set", "resolution.particles_across=10", "--set", "time.end=0.2", "--
 def ran(tmp_path_factory):
     out = tmp_path_factory.mktemp("ci")
     code = cli.main(["gate", "hydrostatic", "kernels", "--quiet", "--out", str(out), "--junit", str(out / "j.xml"),
-                     *QUICK, "--set", "gates.pressure_rel_l2.max=10"])
+                     *QUICK, "--allow-overrides", "--set", "gates.pressure_rel_l2.max=10"])
     return out, code
 
 
@@ -30,9 +30,34 @@ def test_all_gates_hold_exit_0_and_junit_counts(ran):
     assert all(s.get("failures") == "0" for s in root)
 
 
+def test_a_gate_override_is_refused_without_allow_overrides(tmp_path, capsys):
+    code = cli.main(["gate", "hydrostatic", "--quiet", "--out", str(tmp_path), *QUICK,
+                     "--set", "gates.pressure_rel_l2.max=10"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "--allow-overrides" in err
+    assert not (tmp_path / "runs").exists()  # refused before anything ran
+
+
+def test_an_allowed_override_is_marked_in_table_results_and_junit(ran, capsys):
+    out, _ = ran
+    prop = ET.parse(out / "j.xml").getroot().find(".//testcase[@name='pressure_rel_l2']/properties/property")
+    assert prop is not None and prop.get("name") == "overridden" and "gates.pressure_rel_l2.max" in prop.get("value")
+    path, = out.glob("runs/hydrostatic/reference/*/results.nc")
+    with xr.open_dataset(path) as ds:
+        assert int(ds["gate_overridden"].sel(gate="pressure_rel_l2")) == 1
+        assert ds.attrs["gate_overrides"] == "gates.pressure_rel_l2.max"
+
+
+def test_a_gate_on_a_metric_the_kind_lacks_is_one_line_exit_2(tmp_path, capsys):
+    code = cli.main(["gate", "hydrostatic", "--quiet", "--out", str(tmp_path), "--allow-overrides",
+                     "--set", "gates.no_such_metric.max=1"])
+    assert code == 2 and capsys.readouterr().err.count("\n") == 1
+    assert cli.main(["run", "hydrostatic", "--quiet", "--out", str(tmp_path), "--set", "gates.no_such_metric.max=1"]) == 2
+
+
 def test_breached_gate_exit_1_with_message(tmp_path, capsys):
     code = cli.main(["gate", "hydrostatic", "--quiet", "--out", str(tmp_path), "--junit", str(tmp_path / "j.xml"),
-                     *QUICK, "--set", "gates.pressure_rel_l2.max=1e-9"])
+                     *QUICK, "--allow-overrides", "--set", "gates.pressure_rel_l2.max=1e-9"])
     assert code == 1
     assert "hydrostatic" in capsys.readouterr().out
     failure = ET.parse(tmp_path / "j.xml").getroot().find(".//failure")
@@ -53,10 +78,21 @@ def test_nothing_to_evaluate_exit_3(tmp_path, capsys):
     assert "nothing to evaluate" in capsys.readouterr().out
 
 
-def test_from_judges_results_on_disk(ran, capsys):
+def test_from_judges_stored_metrics_by_the_case_files_gates(ran, capsys):
+    """The stored run passed under an overridden bound of 10; --from judges it by the case
+    file's bound (0.03), which a 10-across column at 0.2 s does not meet."""
     out, _ = ran
-    assert cli.main(["gate", "--from", str(out), "hydrostatic"]) == 0
-    assert "pressure_rel_l2" in capsys.readouterr().out
+    path, = out.glob("runs/hydrostatic/reference/*/results.nc")
+    with xr.open_dataset(path) as ds:
+        value, stored_bound = float(ds["pressure_rel_l2"]), str(ds["gate_bound"].sel(gate="pressure_rel_l2").item())
+    pinned = case_mod.load("hydrostatic")["gates"]["pressure_rel_l2"]["max"]
+    assert stored_bound == "<= 10" and value > pinned
+    assert cli.main(["gate", "--from", str(out), "hydrostatic"]) == 1
+    line = next(ln for ln in capsys.readouterr().out.splitlines() if "pressure_rel_l2" in ln)
+    assert "FAIL" in line and f"<= {pinned:g}" in line and "overridden" not in line
+    assert cli.main(["gate", "--from", str(out), "hydrostatic", "--allow-overrides",
+                     "--set", "gates.pressure_rel_l2.max=10"]) == 0
+    assert "overridden" in capsys.readouterr().out
 
 
 def test_baseline_gates_on_a_synthetic_baseline():
@@ -75,19 +111,25 @@ def test_baseline_in_case_file_is_validated():
         case_mod.load("hydrostatic", ["gates.baseline.pressure_rel_l2=10"])
 
 
-def test_missing_baseline_is_reported_not_a_crash(ran, tmp_path, capsys):
-    out, _ = ran
-    p, = out.glob("runs/hydrostatic/reference/*/results.nc")
-    from sphbench import ci
-    v = ci.verdict(p, baseline=tmp_path)
-    assert v.notes == [] or "baseline" in v.notes[0]  # no baseline gates in this case: nothing to skip
-    c = case_mod.load("hydrostatic", ["gates.baseline.wall_time_s=+50%", *[q for q in QUICK if q != "--set"]])
+def test_baselines_compare_like_with_like(tmp_path, monkeypatch):
+    """A baseline is the newest completed run of the same parameters, machine and threads:
+    none in an empty folder, one in the run's own folder, none for another machine name or
+    other parameters."""
+    from sphbench import ci, store
     from sphbench.runner import run_case
-    run = run_case(c, "reference", tmp_path / "new", progress=False)
-    v = ci.verdict(run.results_path, baseline=tmp_path / "empty")
+    quick = [q for q in QUICK if q != "--set"]
+    c = case_mod.load("hydrostatic", ["gates.baseline.wall_time_s=+50%", *quick])
+    run = store.read(run_case(c, "reference", tmp_path / "new", progress=False).run_dir)
+    v = ci.verdict(run, c, baseline=tmp_path / "empty")
     assert v.notes and "no completed baseline run" in v.notes[0]
-    v = ci.verdict(run.results_path, baseline=tmp_path / "new")
-    assert any(g.metric == "wall_time_s vs baseline" and g.passed for g in v.gates)
+    v = ci.verdict(run, c, baseline=tmp_path / "new")
+    assert any(g.metric == "wall_time_s vs baseline" and g.passed for g in v.gates) and not v.notes
+    monkeypatch.setenv("SPHBENCH_MACHINE", "another-machine")
+    other = store.read(run_case(c, "reference", tmp_path / "other", progress=False).run_dir)
+    assert other.attrs["machine_id"] == "another-machine"
+    assert ci.verdict(other, c, baseline=tmp_path / "new").notes
+    coarser = case_mod.load("hydrostatic", ["gates.baseline.wall_time_s=+50%", *quick, "time.end=0.1"])
+    assert ci.baseline_run(tmp_path / "new", {**run.attrs, "parameters_digest": coarser.digest()}) is None
 
 
 def test_pytest_fixture_passes_and_fails_with_the_gate_table(sphbench_case):
@@ -95,4 +137,4 @@ def test_pytest_fixture_passes_and_fails_with_the_gate_table(sphbench_case):
     run = sphbench_case("hydrostatic", overrides=[*[q for q in QUICK if q != "--set"], "gates.pressure_rel_l2.max=1e-9"])
     with pytest.raises(pytest.fail.Exception) as e:
         run.assert_gates()
-    assert "FAIL  pressure_rel_l2" in str(e.value) and "bound <= 1e-09" in str(e.value)
+    assert "FAIL  pressure_rel_l2" in str(e.value) and "bound <= 1e-09, overridden" in str(e.value)

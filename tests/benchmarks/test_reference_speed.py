@@ -49,14 +49,14 @@ def record(benchmark, n):
 @pytest.mark.parametrize("dim,n", SIZES, ids=[f"{d}d-{n // 1000}k" for d, n in SIZES])
 def test_neighbor_search(benchmark, dim, n):
     s = started(dim, n)
-    benchmark(lambda: CellList(s.x, s.fp[ph.H]).neighbors())
+    benchmark(lambda: CellList(s.x, s.fp[ph.H] * (1 + ph.SKIN)).neighbors())
     record(benchmark, s.x.shape[0])
 
 
 @pytest.mark.parametrize("dim,n", SIZES, ids=[f"{d}d-{n // 1000}k" for d, n in SIZES])
 def test_density_and_force_pass(benchmark, dim, n):
     s = started(dim, n)
-    nbr, count, _ = ph.rebuild(s.x, s.v, s.ids, s.wall, s.fp, s.period, s.origin, s.edge, s.ncell, s.mask, s.maxnb)
+    nbr, count = s.nbr, s.count
 
     def passes():
         ph.update_fields(0.0, s.x, s.v, s.vb, s.wall, s.rho, s.p, nbr, count, s.fp, s.ip, s.gravity, s.period)
@@ -73,5 +73,5 @@ STEPS = 20  # per call, so list rebuilds are amortised over the Verlet skin as i
 @pytest.mark.parametrize("dim,n", SIZES, ids=[f"{d}d-{n // 1000}k" for d, n in SIZES])
 def test_full_steps(benchmark, dim, n):
     s = started(dim, n)
-    benchmark(lambda: ph.advance_to(s.t, 1e9, STEPS, *s._args(*s._state(), s._lim)))
+    benchmark(lambda: s._advance_to(1e9, STEPS, *s._fields(), s.a, s.nbr, s.count, s._lim))
     record(benchmark, s.n_fluid * STEPS)

@@ -38,7 +38,7 @@ import numpy as np
 from numba import njit, prange
 
 from ...kernels import kernel_dw, kernel_lap, kernel_w
-from ...neighbors import counting_sort, find_neighbors, hash_particles, min_image, transpose_into
+from ...neighbors import counting_sort, find_neighbors, grid, hash_particles, min_image, transpose_into
 from ...sdf import box_container_sdf
 
 # float parameters
@@ -285,14 +285,16 @@ SKIN = 0.1  # Verlet skin, fraction of h: lists hold pairs closer than (1 + SKIN
 
 
 @njit(cache=True)
-def rebuild(x, v, ids, wall, fp, period, origin, edge, ncell, mask, maxnb):
+def rebuild(x, v, ids, wall, fp, period, origin, mask, maxnb):
     """Re-sort all particles into bucket order and list the pairs closer than (1 + SKIN) h
-    (a wall particle lists only its fluid neighbours).
+    (a wall particle lists only its fluid neighbours), over cells sized for that radius.
 
     The lists stay valid while no particle has moved more than SKIN h / 2 (Verlet 1967).
     Returns (nbr, count, maxnb); ``maxnb`` grows when a particle has more neighbours.
     """
     n = x.shape[0]
+    reach = fp[H] * (1.0 + SKIN)
+    edge, ncell = grid(reach, period)
     cells, buckets = hash_particles(x, origin, edge, ncell, mask)
     order, start = counting_sort(buckets, mask + 1)
     x[:] = x[order]
@@ -300,7 +302,6 @@ def rebuild(x, v, ids, wall, fp, period, origin, edge, ncell, mask, maxnb):
     ids[:] = ids[order]
     wall[:] = wall[order]
     cells = cells[order]
-    reach = fp[H] * (1.0 + SKIN)
     nbr = np.empty((n, maxnb), dtype=np.int64)
     count = np.empty(n, dtype=np.int64)
     # walls only ever sum over fluid (wall_pass): search from the fluid side and transpose,
@@ -337,20 +338,28 @@ def max_displacement(x, x_ref, period):
 
 
 @njit(cache=True)
-def advance_to(t, t_end, max_steps, x, v, vb, a, wall, rho, p, ids, fp, ip, gravity, body, lo, hi,
-               walled, period, origin, edge, ncell, mask, maxnb, dt_log, limiter_counts):
+def prepare(t, x, v, vb, wall, rho, p, ids, x_ref, fp, ip, gravity, period, origin, mask, maxnb):
+    """Lists, bucket order and fields of a fresh state: establishes what ``advance_to`` keeps."""
+    nbr, count, maxnb = rebuild(x, v, ids, wall, fp, period, origin, mask, maxnb)
+    x_ref[:] = x
+    update_fields(t, x, v, vb, wall, rho, p, nbr, count, fp, ip, gravity, period)
+    return nbr, count, maxnb
+
+
+@njit(cache=True)
+def advance_to(t, t_end, max_steps, x, v, vb, a, wall, rho, p, ids, nbr, count, x_ref, fp, ip, gravity, body,
+               lo, hi, walled, period, origin, mask, maxnb, dt_log, limiter_counts):
     """Symplectic Euler steps (v += a dt; x += v dt) until t_end or max_steps.
 
-    Neighbour lists (and the bucket order of the arrays, which keeps neighbours close in
-    memory) are rebuilt when a particle has moved SKIN h / 2. ``rho`` and ``p`` are left
-    consistent with the final positions. Returns (t, steps taken, status, maxnb).
+    Between calls the state is complete: the lists (``nbr``, ``count``, built at ``x_ref``) are
+    valid and ``rho``, ``p`` and ``vb`` belong to ``x`` and ``v``. So splitting a run into calls
+    changes nothing in it, except that the step reaching ``t_end`` is shortened to land there.
+    Lists (and the bucket order of the arrays, which keeps neighbours close in memory) are
+    rebuilt when a particle has moved SKIN h / 2. Returns (t, steps, status, maxnb, nbr, count).
     """
     steps = 0
     status = OK
-    nbr, count, maxnb = rebuild(x, v, ids, wall, fp, period, origin, edge, ncell, mask, maxnb)
-    x_ref = x.copy()
     while steps < max_steps and t < t_end:
-        update_fields(t, x, v, vb, wall, rho, p, nbr, count, fp, ip, gravity, period)
         force_pass(t, x, v, vb, wall, rho, p, nbr, count, period, fp, ip, gravity, body, lo, hi, walled, a)
         vmax = _max_norm(v)
         amax = _max_norm(a)
@@ -366,9 +375,7 @@ def advance_to(t, t_end, max_steps, x, v, vb, a, wall, rho, p, ids, fp, ip, grav
         limiter_counts[lim] += 1
         steps += 1
         if max_displacement(x, x_ref, period) > 0.5 * SKIN * fp[H]:
-            nbr, count, maxnb = rebuild(x, v, ids, wall, fp, period, origin, edge, ncell, mask, maxnb)
+            nbr, count, maxnb = rebuild(x, v, ids, wall, fp, period, origin, mask, maxnb)
             x_ref[:] = x
-    if status == OK:
-        nbr, count, maxnb = rebuild(x, v, ids, wall, fp, period, origin, edge, ncell, mask, maxnb)
         update_fields(t, x, v, vb, wall, rho, p, nbr, count, fp, ip, gravity, period)
-    return t, steps, status, maxnb
+    return t, steps, status, maxnb, nbr, count

@@ -8,14 +8,22 @@ import numba
 import numpy as np
 
 from ... import __version__, kernels
-from ...neighbors import cell_geometry, table_size
+from ...neighbors import check_period, table_size
 from ...scene import Scene, wall_lattice
 from ..base import Capabilities, Frame, SolverBlewUp, SolverError, Stats
 from . import physics as ph
 
 _LIMITERS = ("acoustic", "force", "viscous", "output")
-_CHUNK = 2000  # steps per compiled call: bounds the dt log, keeps Ctrl-C responsive
-DT_COLLAPSE = 1e-3  # a chunk whose every step is below this x the acoustic step at rest has blown up
+CHECK_PARTICLE_STEPS = 200_000  # work between monitor calls: ~0.2 s at 1e6 particle-steps/s
+MAX_CHUNK = 2000  # steps per compiled call at most: bounds the dt log buffer
+DT_COLLAPSE = 1e-3  # this many x the acoustic step at rest, for COLLAPSE_STEPS steps in a row, is a blow-up
+COLLAPSE_STEPS = 2000
+
+
+def chunk_steps(n_particles: int) -> int:
+    """Steps per compiled call: set by the particle count alone, never by wall time, so the
+    points where the run is checked are the same on an idle machine and a busy one."""
+    return int(min(MAX_CHUNK, max(1, CHECK_PARTICLE_STEPS // max(n_particles, 1))))
 
 
 def rest_mass(kernel: str, dim: int, dx: float, h: float, rho0: float) -> float:
@@ -96,7 +104,7 @@ class ReferenceSolver:
         self.lo, self.hi, self.walled = box.lo.astype(float), box.hi.astype(float), box.walled.astype(np.bool_)
         self.period = np.asarray(scene.period, float)
         self.origin = self.lo.copy()
-        self.edge, self.ncell = cell_geometry(scene.support_radius, self.period)
+        check_period(scene.support_radius, self.period)
         nf = scene.n_particles
         walls = np.empty((0, d))
         if p.boundary.kind == "wall_particles":  # enough layers to fill a kernel support
@@ -114,46 +122,65 @@ class ReferenceSolver:
         self.rho = np.full(n, eos.rho0)
         self.p = np.zeros(n)
         self.ids = np.arange(n, dtype=np.int64)
+        self.x_ref = np.empty_like(self.x)
         self.t = 0.0
-        self._dt_buf = np.empty(_CHUNK)
+        self.chunk = chunk_steps(n)
+        self._dt_buf = np.empty(self.chunk)
         self._lim = np.zeros(len(_LIMITERS), dtype=np.int64)
+        self._collapsed = 0  # steps in a row below DT_COLLAPSE x the acoustic step at rest
         tic = time.perf_counter()
         self._compile()
         self._stats.compile_s = time.perf_counter() - tic
 
-    def _args(self, x, v, vb, a, wall, rho, p, ids, lim):
-        return (x, v, vb, a, wall, rho, p, ids, self.fp, self.ip, self.gravity, self.body, self.lo, self.hi,
-                self.walled, self.period, self.origin, self.edge, self.ncell, self.mask,
-                self.maxnb, self._dt_buf, lim)
+    def _fields(self):
+        return (self.x, self.v, self.vb, self.wall, self.rho, self.p, self.ids, self.x_ref)
 
-    def _state(self):
-        return (self.x, self.v, self.vb, self.a, self.wall, self.rho, self.p, self.ids)
+    def _prepare(self, x, v, vb, wall, rho, p, ids, x_ref):
+        return ph.prepare(self.t, x, v, vb, wall, rho, p, ids, x_ref, self.fp, self.ip, self.gravity,
+                          self.period, self.origin, self.mask, self.maxnb)
+
+    def _advance_to(self, t_end, max_steps, x, v, vb, wall, rho, p, ids, x_ref, a, nbr, count, lim):
+        return ph.advance_to(self.t, t_end, max_steps, x, v, vb, a, wall, rho, p, ids, nbr, count, x_ref,
+                             self.fp, self.ip, self.gravity, self.body, self.lo, self.hi, self.walled,
+                             self.period, self.origin, self.mask, self.maxnb, self._dt_buf, lim)
 
     def _compile(self) -> None:
         """JIT-compile (or load from cache) on a copy of the state, so stepping excludes it;
-        then evaluate density and pressure of the initial state."""
-        copies = [arr.copy() for arr in self._state()]
-        ph.advance_to(0.0, 1e-12, 1, *self._args(*copies, self._lim.copy()))
-        ph.advance_to(0.0, 0.0, 0, *self._args(*self._state(), self._lim))
+        then build the lists and fields of the initial state."""
+        copies = [arr.copy() for arr in self._fields()]
+        nbr, count, _ = self._prepare(*copies)
+        self._advance_to(1e-12, 1, *copies, self.a.copy(), nbr, count, self._lim.copy())
+        self.nbr, self.count, self.maxnb = self._prepare(*self._fields())
 
-    def advance(self, t: float) -> Frame:
+    def advance(self, t: float, monitor=None) -> Frame:
+        """Integrate to ``t``; ``monitor(frame)``, when given, is called after every
+        ``self.chunk`` steps short of ``t`` (it may raise to end the run)."""
         tic = time.perf_counter()
-        while self.t < t:
-            self.t, steps, status, self.maxnb = ph.advance_to(
-                self.t, t, _CHUNK, *self._args(*self._state(), self._lim))
-            if steps:
-                self._record(self._dt_buf[:steps])
-            if status == ph.NONFINITE:
-                self._stats.stepping_s += time.perf_counter() - tic
-                raise SolverBlewUp("non-finite velocity or acceleration", self.t)
-            rest_dt = self.fp[ph.CFL] * self.fp[ph.DX] / self.fp[ph.C0]
-            longest = self._dt_buf[:steps].max() if steps == _CHUNK else np.inf
-            if longest < DT_COLLAPSE * rest_dt:  # such a chunk would take the run 1/DT_COLLAPSE x the steps
-                self._stats.stepping_s += time.perf_counter() - tic
-                raise SolverBlewUp(f"time step collapsed to {longest:.3g} s (acoustic step at rest {rest_dt:.3g} s)",
-                                   self.t)
-        self._stats.stepping_s += time.perf_counter() - tic
+        try:
+            while self.t < t:
+                self.t, steps, status, self.maxnb, self.nbr, self.count = self._advance_to(
+                    t, self.chunk, *self._fields(), self.a, self.nbr, self.count, self._lim)
+                if steps:
+                    self._record(self._dt_buf[:steps])
+                if status == ph.NONFINITE:
+                    raise SolverBlewUp("non-finite velocity or acceleration", self.t)
+                self._check_collapse(self._dt_buf[:steps])
+                if monitor is not None and self.t < t:
+                    self._stats.stepping_s += time.perf_counter() - tic
+                    monitor(self.frame())
+                    tic = time.perf_counter()
+        finally:
+            self._stats.stepping_s += time.perf_counter() - tic
         return self.frame()
+
+    def _check_collapse(self, dts: np.ndarray) -> None:
+        """COLLAPSE_STEPS steps in a row this short would take the run 1/DT_COLLAPSE x its steps."""
+        rest_dt = self.fp[ph.CFL] * self.fp[ph.DX] / self.fp[ph.C0]
+        short = dts < DT_COLLAPSE * rest_dt
+        self._collapsed = self._collapsed + dts.size if short.all() else int(np.argmin(short[::-1]))
+        if self._collapsed >= COLLAPSE_STEPS:
+            raise SolverBlewUp(f"time step collapsed below {DT_COLLAPSE * rest_dt:.3g} s for {self._collapsed} "
+                               f"steps (acoustic step at rest {rest_dt:.3g} s)", self.t)
 
     def _record(self, dts: np.ndarray) -> None:
         s = self._stats
