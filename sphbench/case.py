@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import copy
 import hashlib
+import math
 import os
+import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -49,6 +51,8 @@ def number(lo: float | None = None, hi: float | None = None, *, lo_open=False, i
     def check(v):
         if isinstance(v, bool) or not isinstance(v, (int, float)) or (integer and not isinstance(v, int)):
             raise ValueError(f"expected {'an integer' if integer else 'a number'}, got {_type_name(v)} {v!r}")
+        if not math.isfinite(v):
+            raise ValueError(f"must be finite, got {v!r}")
         if lo is not None and (v <= lo if lo_open else v < lo):
             raise ValueError(f"must be {'>' if lo_open else '>='} {lo:g}, got {v!r}")
         if hi is not None and v > hi:
@@ -87,10 +91,13 @@ def string_list(v):
     return list(v)
 
 
+def _finite(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
 def vector(lengths=(2, 3), positive_entries=False):
     def check(v):
-        if not isinstance(v, list) or len(v) not in lengths or not all(
-                isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
+        if not isinstance(v, list) or len(v) not in lengths or not all(_finite(x) for x in v):
             raise ValueError(f"expected an array of {' or '.join(map(str, lengths))} numbers, got {v!r}")
         if positive_entries and min(v) <= 0:
             raise ValueError(f"every entry must be > 0, got {v!r}")
@@ -103,7 +110,7 @@ def output_times(v):
         if v < 1:
             raise ValueError(f"must be a positive number of outputs, got {v}")
         return v
-    if isinstance(v, list) and v and all(isinstance(x, (int, float)) and not isinstance(x, bool) and x > 0 for x in v):
+    if isinstance(v, list) and v and all(_finite(x) and x > 0 for x in v):
         if sorted(v) != list(v):
             raise ValueError("output times must be increasing")
         return [float(x) for x in v]
@@ -115,11 +122,11 @@ def gate_bound(v):
         raise ValueError(f"expected {{ max = X }}, {{ min = X }} or {{ within = [lo, hi] }}, got {v!r}")
     (k, b), = v.items()
     if k == "within":
-        if not (isinstance(b, list) and len(b) == 2 and all(isinstance(x, (int, float)) for x in b) and b[0] <= b[1]):
+        if not (isinstance(b, list) and len(b) == 2 and all(_finite(x) for x in b) and b[0] <= b[1]):
             raise ValueError(f"within needs [lo, hi] with lo <= hi, got {b!r}")
         return {k: [float(b[0]), float(b[1])]}
-    if isinstance(b, bool) or not isinstance(b, (int, float)):
-        raise ValueError(f"{k} needs a number, got {b!r}")
+    if not _finite(b):
+        raise ValueError(f"{k} needs a finite number, got {b!r}")
     return {k: float(b)}
 
 
@@ -285,16 +292,24 @@ def _drop_none(d):
     return d
 
 
+_BARE_WORD = re.compile(r"[^\s\[\]{}\"',=#]+")  # taken as a string when it is no TOML value
+
+
 def parse_override(text: str) -> tuple[str, Any]:
-    """``a.b=value`` -> ("a.b", value); value parsed as TOML, bare words as strings."""
+    """``a.b=value`` -> ("a.b", value); value parsed as TOML, bare words (no spaces, commas,
+    brackets, quotes) as strings; anything else is a CaseError."""
     key, sep, value = text.partition("=")
     key = key.strip()
     if not sep or not key or any(not p for p in key.split(".")):
         raise CaseError(f"--set {text!r}: expected dotted.key=value")
+    value = value.strip()
     try:
-        return key, tomllib.loads(f"v = {value.strip()}")["v"]
-    except tomllib.TOMLDecodeError:
-        return key, value.strip()
+        return key, tomllib.loads(f"v = {value}")["v"]
+    except tomllib.TOMLDecodeError as e:
+        if _BARE_WORD.fullmatch(value):
+            return key, value
+        raise CaseError(f"--set {key}: {value!r} is not a TOML value ({e}); quote a string that has "
+                        "spaces, commas, brackets or quotes") from None
 
 
 def _dotted(table: dict, prefix: str = ""):

@@ -24,6 +24,8 @@ def source_digest(paths) -> str:
     are inside the package), 16 hex digits."""
     digest = hashlib.sha256()
     for p in map(lambda p: PACKAGE / p, paths):  # an absolute p stays itself
+        if not p.exists():
+            raise OSError(f"{p} is missing: the installation is incomplete")
         files = sorted(f for f in p.rglob("*") if f.is_file() and "__pycache__" not in f.parts) if p.is_dir() else [p]
         for f in files:
             digest.update(f.name.encode())

@@ -24,9 +24,21 @@ class DataSet:
         return self.columns[column]
 
 
+class ReferenceDataError(OSError):
+    """Reference data missing or unreadable; the message is one line."""
+
+
+def _read(path) -> str:
+    try:
+        return path.read_text()
+    except OSError as e:
+        raise ReferenceDataError(f"reference data {path} cannot be read ({e.strerror or e}): "
+                                 "the installation is incomplete") from None
+
+
 @lru_cache(maxsize=None)
 def sources() -> dict:
-    return tomllib.loads((REFERENCE_DIR / "sources.toml").read_text())
+    return tomllib.loads(_read(REFERENCE_DIR / "sources.toml"))
 
 
 def load(name: str) -> DataSet:
@@ -34,8 +46,7 @@ def load(name: str) -> DataSet:
     meta = sources().get(name)
     if meta is None:
         raise KeyError(f"no reference data set {name!r} (known: {', '.join(sources())})")
-    with open(REFERENCE_DIR / meta["file"], newline="") as f:
-        rows = list(csv.reader(f))
+    rows = list(csv.reader(_read(REFERENCE_DIR / meta["file"]).splitlines()))
     header, body = rows[0], np.array(rows[1:], dtype=float)
     if list(meta["columns"]) != header:
         raise ValueError(f"{meta['file']}: header {header} does not match sources.toml columns {list(meta['columns'])}")

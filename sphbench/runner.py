@@ -177,9 +177,24 @@ def _guarded(solver_name: str, run_dir: Path, call, *args):
     except (SolverError, _Budget):
         raise
     except Exception as e:
+        signalled = _signal_behind(e)
+        if signalled is not None:
+            raise signalled from None
         path = run_dir / "solver-traceback.txt"
         path.write_text(traceback.format_exc())
         raise SolverError(f"solver {solver_name!r} raised {type(e).__name__}: {e} (traceback: {path})") from e
+
+
+def _signal_behind(e: BaseException) -> BaseException | None:
+    """The Ctrl-C or SIGTERM that surfaced as another exception: a signal arriving inside
+    compiled code comes back as ``SystemError: ... returned a result with an exception set``."""
+    seen = set()
+    while e is not None and id(e) not in seen:
+        if isinstance(e, (KeyboardInterrupt, Interrupted)):
+            return e
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
+    return None
 
 
 class _Monitor:
@@ -215,7 +230,7 @@ def _takes_monitor(solver) -> bool:
 
 @contextmanager
 def _signals_held():
-    """Hold SIGINT and SIGTERM while results are written: a second Ctrl-C waits until after."""
+    """Hold SIGINT and SIGTERM while something is recorded; they arrive right after."""
     held = {signal.SIGINT, signal.SIGTERM}
     try:
         old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
@@ -287,15 +302,17 @@ def run_case(case: Case, solver_name: str = "reference", out: Path = Path("repor
     try:
         _guarded(solver_name, run_dir, solver.start, scene)
         frame = _guarded(solver_name, run_dir, solver.advance, 0.0)
-        observer.observe(frame)
-        series.write(frame)
+        with _signals_held():  # an observation is recorded whole or not at all
+            observer.observe(frame)
+            series.write(frame)
         times, is_output = scene.observation_times()
         for t_out, write in zip(times, is_output):
             frame = _guarded(solver_name, run_dir, solver.advance, float(t_out), *advance_args)
             monitor(frame)
-            observer.observe(frame)
-            if write:
-                series.write(frame)
+            with _signals_held():
+                observer.observe(frame)
+                if write:
+                    series.write(frame)
     except SolverBlewUp as e:
         status = f"unstable: {e}"
     except SolverError as e:

@@ -89,3 +89,40 @@ def test_skipped_particles_get_their_searched_neighbours_by_transposition(dim, m
         assert all(set(nbr[i, :count[i]].tolist()) == want[i] for i in range(n))
     else:  # the searched counts stay exact, so the caller sees it must grow maxnb
         assert worst > maxnb and all(count[i] == len(want[i]) for i in range(n) if not skip[i])
+
+
+@pytest.mark.parametrize("dim,periodic", [(2, False), (3, False), (2, True), (3, True)])
+def test_reference_lists_reach_past_the_support(dim, periodic):
+    """The reference solver lists pairs out to (1 + SKIN) h, beyond one support radius: every
+    list equals brute force at that radius (with cells of edge h, pairs two cells apart
+    within 1.1 h were missed)."""
+    from sphbench.neighbors import table_size
+    from sphbench.solvers.reference import physics as ph
+
+    rng = np.random.default_rng(11)
+    n = 1500
+    box = np.array([1.0, 0.8, 0.9][:dim])
+    x = rng.random((n, dim)) * box
+    h = 0.07 if dim == 2 else 0.14
+    fp = np.zeros(ph.N_FLOAT)
+    fp[ph.H] = h
+    period = box if periodic else np.zeros(dim)
+    wall = np.zeros(n, dtype=np.bool_)
+    nbr, count, _ = ph.rebuild(x, np.zeros_like(x), np.arange(n), wall, fp, period, np.zeros(dim),
+                               table_size(n) - 1, 64)
+    got = {(min(i, int(j)), max(i, int(j))) for i in range(n) for j in nbr[i, :count[i]]}
+    want = brute_pairs(x, h * (1 + ph.SKIN), box if periodic else None)
+    beyond = {p for p in want if np.linalg.norm(x[p[0]] - x[p[1]]) > h}
+    assert got == want and beyond
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.floats(1e-3, 1.0), st.lists(st.one_of(st.just(0.0), st.floats(2.0, 50.0)), min_size=2, max_size=3))
+def test_cells_are_never_smaller_than_the_search_radius(reach, periods_in_reach):
+    """Periods are at least two search radii (``check_period``); open axes have period 0."""
+    from sphbench.neighbors import grid
+
+    period = np.array(periods_in_reach) * reach
+    edge, ncell = grid(reach, period)
+    assert np.all(edge >= reach * (1 - 1e-12))
+    assert np.allclose(np.where(period > 0, ncell * edge, 0.0), period)

@@ -4,8 +4,8 @@ Inline CSS and figures (SVG, PNG as data URIs), no network, no JavaScript. A hea
 version, commit, machine, date and the gate summary linking to each case; per case its
 description, gate table, key figure against its reference, a metric over time and a
 particle snapshot of the last frame; across runs, error against spacing with the fitted
-order and wall time against error (Pareto front); failed and unstable runs with reasons;
-the stability maps of ``sphbench stability`` as coloured grids.
+order and wall time against error (Pareto front); failed, unstable, interrupted and
+incomplete runs with reasons; the stability maps of ``sphbench stability`` as coloured grids.
 """
 
 from __future__ import annotations
@@ -13,7 +13,6 @@ from __future__ import annotations
 import datetime
 import html
 import os
-import tempfile
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,7 +21,7 @@ import meshio
 import numpy as np
 import xarray as xr
 
-from .. import __version__
+from .. import __version__, store
 from ..results import git_commit, machine
 from ..stability import grid
 from ..sweep import fitted_order
@@ -76,12 +75,15 @@ class Run:
         return f"{self.scheme()} n={n}"
 
 
-def load_runs(out: Path) -> list[Run]:
-    runs = []
-    for path in sorted(Path(out).glob("runs/*/*/*/results.nc")):
-        with xr.open_dataset(path) as ds:
-            runs.append(Run(path, ds.load()))
-    return runs
+def load_runs(out: Path) -> tuple[list[Run], list[store.StoredRun]]:
+    """Complete runs (with their data), and the folders that have no results.nc."""
+    runs, incomplete = [], []
+    for stored in store.runs(out):
+        if stored.complete:
+            runs.append(Run(stored.results, stored.open()))
+        else:
+            incomplete.append(stored)
+    return runs, incomplete
 
 
 def _esc(x) -> str:
@@ -198,7 +200,7 @@ def _stability_maps(out: Path) -> str:
 
 def build(out: Path, title: str | None = None) -> Path:
     """Write ``<out>/index.html`` atomically and return its path."""
-    runs = load_runs(out)
+    runs, incomplete = load_runs(out)
     by_case: dict[str, list[Run]] = {}
     for r in runs:
         by_case.setdefault(r.case, []).append(r)
@@ -208,16 +210,18 @@ def build(out: Path, title: str | None = None) -> Path:
     nbad = sum(r.status != "completed" for r in latest.values())
     links = " ".join(f'<a href="#{_esc(c)}">{_esc(c)}</a>' for c in by_case)
     bad = [r for r in runs if r.status != "completed"]
-    bad_rows = "".join(f"<tr><td>{_esc(r.case)}</td><td>{_esc(r.ds.attrs['solver'])}</td><td>{_esc(r.path.parent.name)}</td>"
-                       f"<td class=\"unstable\">{_esc(r.status)}</td></tr>" for r in bad)
+    rows = [(r.case, r.ds.attrs["solver"], r.path.parent.name, r.status) for r in bad]
+    rows += [(r.case, r.solver, r.dir.name, r.status) for r in incomplete]
+    bad_rows = "".join(f"<tr><td>{_esc(c)}</td><td>{_esc(s)}</td><td>{_esc(d)}</td>"
+                       f"<td class=\"unstable\">{_esc(st)}</td></tr>" for c, s, d, st in rows)
     body = [f"<h1>{_esc(title or 'sphbench report')}</h1>",
             f'<p class="meta">sphbench {__version__}, commit {_esc(git_commit())}, {_esc(machine())}, '
             f'{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC; {len(runs)} runs</p>',
             f'<p>gates of the latest run per case: <span class="pass">{npass} pass</span>, '
             f'<span class="fail">{nfail} fail</span>, <span class="unstable">{nbad} unstable or failed runs</span>'
             f" &mdash; {links}</p>"]
-    if bad:
-        body.append(f'<h2 id="failed">failed and unstable runs</h2><table><tr><th>case</th><th>solver</th><th>run</th>'
+    if rows:
+        body.append(f'<h2 id="failed">failed, unstable, interrupted and incomplete runs</h2><table><tr><th>case</th><th>solver</th><th>run</th>'
                     f"<th>status</th></tr>{bad_rows}</table>")
     body += [_case_section(c, rs) for c, rs in by_case.items()]
     body.append(_stability_maps(out))
@@ -225,9 +229,4 @@ def build(out: Path, title: str | None = None) -> Path:
             f"<style>{CSS}</style></head><body>{''.join(body)}</body></html>")
     Path(out).mkdir(parents=True, exist_ok=True)
     target = Path(out) / "index.html"
-    fd, tmp = tempfile.mkstemp(dir=out, prefix=".index.", suffix=".html")
-    with os.fdopen(fd, "w") as f:
-        f.write(page)
-    os.chmod(tmp, 0o644)  # mkstemp makes 0600
-    os.replace(tmp, target)
-    return target
+    return store.write_text_atomic(page, target)

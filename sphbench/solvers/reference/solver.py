@@ -7,7 +7,7 @@ import time
 import numba
 import numpy as np
 
-from ... import __version__, kernels
+from ... import __version__, identity, kernels
 from ...neighbors import check_period, table_size
 from ...scene import Scene, wall_lattice
 from ..base import Capabilities, Frame, SolverBlewUp, SolverError, Stats
@@ -64,7 +64,8 @@ class ReferenceSolver:
         self.dt_log: list[np.ndarray] = []
 
     def version(self) -> str:
-        return __version__
+        """The package version and a digest of this solver's source: its code identity."""
+        return f"{__version__}+src.{identity.reference_solver()}"
 
     def start(self, scene: Scene) -> None:
         self.scene = scene

@@ -1,0 +1,79 @@
+"""Nothing written is lost: SIGINT and SIGTERM end a run as interrupted with results.nc
+written; a run killed outright is shown as incomplete, never skipped."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import xarray as xr
+
+from sphbench import cli, store
+
+LONG = ["run", "hydrostatic", "--quiet", "--set", "resolution.particles_across=10", "--set", "time.end=1000",
+        "--set", "time.outputs=20000"]
+
+
+def start_long_run(out):
+    # as from a terminal: a shell's background job (as CI may be) would start with SIGINT ignored
+    proc = subprocess.Popen([sys.executable, "-m", "sphbench.cli", *LONG, "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    deadline = time.monotonic() + 120  # includes a cold numba compile on a fresh machine
+    while time.monotonic() < deadline:
+        if len(list(out.glob("runs/hydrostatic/reference/*/vtk/frame_*.vtu"))) >= 3:  # stepping, outputs written
+            return proc
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.1)
+    proc.kill()
+    pytest.fail("the run did not start stepping within 120 s")
+
+
+@pytest.mark.parametrize("sig,code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_ends_the_run_with_its_results_written(tmp_path, sig, code):
+    proc = start_long_run(tmp_path)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == code, err
+    run, = store.runs(tmp_path)
+    with xr.open_dataset(run.results) as ds:
+        status = ds.attrs["status"]
+        assert status.startswith(f"interrupted by {sig.name} at t = ")
+        assert ds["time"].size >= 3 and "pressure_rel_l2_series" in ds and int(ds.attrs["steps"]) > 0
+    t = float(status.split("t = ")[1].split()[0])
+    assert 0 < t < 1000
+    assert len(list((run.dir / "vtk").glob("frame_*.vtu"))) >= 3
+    assert err.strip().endswith(str(run.results)) and status in err and len(err.strip().splitlines()) == 1
+
+
+def test_interrupted_and_killed_runs_are_shown_as_such(tmp_path, capsys):
+    proc = start_long_run(tmp_path / "a")
+    proc.send_signal(signal.SIGTERM)
+    proc.communicate(timeout=60)
+    proc = start_long_run(tmp_path / "b")
+    proc.kill()  # SIGKILL: no chance to write anything
+    proc.communicate(timeout=60)
+    assert cli.main(["gate", "--from", str(tmp_path / "a"), "hydrostatic"]) == 2
+    assert "interrupted by SIGTERM" in capsys.readouterr().out
+    assert cli.main(["gate", "--from", str(tmp_path / "b"), "hydrostatic"]) == 2
+    assert "incomplete: no results.nc" in capsys.readouterr().out
+    cli.main(["report", "--out", str(tmp_path / "b")])
+    page = (tmp_path / "b" / "index.html").read_text()
+    assert "incomplete: no results.nc" in page
+
+
+def test_two_processes_share_one_out_folder(tmp_path):
+    """Run folders are made with an exclusive mkdir: two writers never share one."""
+    cmd = [sys.executable, "-m", "sphbench.cli", "run", "kernels", "--quiet", "--out", str(tmp_path)]
+    procs = [subprocess.Popen(cmd, stdout=subprocess.DEVNULL) for _ in range(2)]
+    assert [p.wait(timeout=120) for p in procs] == [0, 0]
+    runs = store.runs(tmp_path)
+    assert len(runs) == 2 and all(r.status == "completed" for r in runs) and runs[0].dir != runs[1].dir
+    assert runs[0].run_key == runs[1].run_key
+
+
+def test_a_run_in_progress_is_running_not_incomplete(tmp_path):
+    d = store.new_run(tmp_path, "hydrostatic", "reference", "k" * 20, {"tags": []})
+    assert store.read(d).status.startswith(f"running (pid {os.getpid()}")
