@@ -52,6 +52,7 @@ from .reference.physics import gravity_factor  # noqa: E402
 METHODS = {"wcsph": 0, "dfsph": 4}
 WALL_GAP = 1.2  # boundary-particle surface this many radii outside the wall (module doc)
 DFSPH_MAX_DT = 0.005  # s, SPlisHSPlasH's own default cflMaxTimeStepSize
+CHECK_PARTICLE_STEPS = 200_000  # work between monitor calls, fixed by step counts (never wall time)
 _LIVE: list = []  # SPlisHSPlasH keeps one simulation per process: the previous one is cleaned up at start
 
 
@@ -147,16 +148,23 @@ class SplishSplashSolver:
         if self.fm.numActiveParticles() == 0:
             raise SolverError("splishsplash created no fluid particles (scene mapping failed)")
 
-    def advance(self, t: float) -> Frame:
+    def advance(self, t: float, monitor=None) -> Frame:
+        """Step until ``t`` (the last step may pass it: SPlisHSPlasH does not shorten steps);
+        ``monitor(frame)`` every CHECK_PARTICLE_STEPS / n steps on the way."""
         tic = time.perf_counter()
         g = self.scene.physics.gravity
-        while self.tm.getTime() < t - 1e-12:
-            if g is not None and self.scene.physics.gravity_ramp > 0:
-                f = gravity_factor(self.tm.getTime(), self.scene.physics.gravity_ramp)
-                self.sim.setVec3ValueReal(self.sim.GRAVITATION, [float(c * f) for c in g])
-            self.base.timeStepNoGUI()
-            self._stats.steps += 1
-        self._stats.stepping_s += time.perf_counter() - tic
+        every = max(1, CHECK_PARTICLE_STEPS // max(self.fm.numActiveParticles(), 1))
+        try:
+            while self.tm.getTime() < t - 1e-12:
+                if g is not None and self.scene.physics.gravity_ramp > 0:
+                    f = gravity_factor(self.tm.getTime(), self.scene.physics.gravity_ramp)
+                    self.sim.setVec3ValueReal(self.sim.GRAVITATION, [float(c * f) for c in g])
+                self.base.timeStepNoGUI()
+                self._stats.steps += 1
+                if monitor is not None and self._stats.steps % every == 0 and self.tm.getTime() < t - 1e-12:
+                    monitor(self.frame())
+        finally:
+            self._stats.stepping_s += time.perf_counter() - tic
         return self.frame()
 
     def frame(self) -> Frame:
