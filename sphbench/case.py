@@ -20,8 +20,9 @@ from typing import Any, Callable
 
 import tomli_w
 
-ROOT = Path(__file__).resolve().parent.parent
-CASES_DIR = ROOT / "cases"
+from . import kinds
+
+CASES_DIR = Path(__file__).resolve().parent / "data" / "cases"  # the standard cases (top-level cases/ in the repository)
 
 
 class CaseError(ValueError):
@@ -334,9 +335,7 @@ def apply_override(raw: dict, key: str, value: Any) -> None:
 
 def accepts(name: str, key: str) -> bool:
     """Whether case ``name``'s kind has the top-level table or key of dotted ``key``."""
-    from .validations import get_kind
-
-    kind = get_kind(tomllib.loads(case_path(name).read_text()).get("kind", ""))
+    kind = kinds.get(tomllib.loads(case_path(name).read_text()).get("kind", ""))
     parts = key.split(".")
     if parts[0] == "gates":  # a gate on a metric this kind defines (or a baseline gate)
         return len(parts) > 1 and (parts[1] == "baseline" or parts[1] in kind.METRICS)
@@ -344,51 +343,77 @@ def accepts(name: str, key: str) -> bool:
     return parts[0] in schema
 
 
+_FOLDERS: list[Path] = []  # --cases folders of this process, searched first
+
+
+def add_case_folders(folders) -> None:
+    """Search these folders (``--cases``) before ``$SPHBENCH_CASES`` and the standard cases."""
+    for f in map(Path, folders):
+        if not f.is_dir():
+            raise CaseError(f"--cases {f}: not a folder")
+        if f not in _FOLDERS:
+            _FOLDERS.append(f)
+
+
+def case_dirs() -> list[Path]:
+    """Where cases are found, in order: ``--cases`` folders, ``$SPHBENCH_CASES`` (a path
+    list), the standard cases shipped in the package, then those of kind plugins."""
+    env = [Path(d) for d in os.environ.get("SPHBENCH_CASES", "").split(os.pathsep) if d]
+    return [*_FOLDERS, *env, CASES_DIR, *kinds.case_folders()]
+
+
+def catalog() -> dict[str, Path]:
+    """Every case by name; two different files of one name are a one-line CaseError."""
+    found: dict[str, Path] = {}
+    for d in case_dirs():
+        for f in sorted(d.glob("*.toml")):
+            other = found.get(f.stem)
+            if other is not None and other.resolve() != f.resolve():
+                raise CaseError(f"two cases are named {f.stem!r}: {other} and {f} (rename one, or drop a folder)")
+            found.setdefault(f.stem, f)
+    return found
+
+
+def source(path: Path) -> str:
+    """Where a case file comes from, for ``list cases``."""
+    return "standard" if path.parent.resolve() == CASES_DIR.resolve() else str(path.parent)
+
+
 def case_path(name: str) -> Path:
-    """A case by name (looked up in cases/ and $SPHBENCH_CASES) or by path to a .toml file."""
+    """A case by name (see ``case_dirs``) or by path to a .toml file."""
     p = Path(name)
     if p.suffix == ".toml":
         if not p.is_file():
             raise CaseError(f"{name}: no such case file")
         return p
-    for d in case_dirs():
-        cand = d / f"{name}.toml"
-        if cand.is_file():
-            return cand
-    known = ", ".join(sorted(case_names())) or "none"
-    raise CaseError(f"unknown case {name!r} (known: {known})")
-
-
-def case_dirs() -> list[Path]:
-    extra = [Path(d) for d in os.environ.get("SPHBENCH_CASES", "").split(os.pathsep) if d]
-    return extra + [CASES_DIR]
+    known = catalog()
+    if name not in known:
+        raise CaseError(f"unknown case {name!r} (known: {', '.join(sorted(known)) or 'none'})")
+    return known[name]
 
 
 def case_names() -> list[str]:
-    seen = []
-    for d in case_dirs():
-        for f in sorted(d.glob("*.toml")):
-            if f.stem not in seen:
-                seen.append(f.stem)
-    return seen
+    return list(catalog())
 
 
 def load(name: str, overrides: list[str] | list[tuple] | dict | None = None) -> Case:
     """Load, override (``"key=value"`` texts, or (key, value) pairs) and validate a case; the
-    kind's own schema comes from its validation."""
-    from .validations import get_kind  # validations depend on case, not the other way
-
+    kind's own schema comes from the kinds registry."""
     path = case_path(name)
+    items = list(overrides.items() if isinstance(overrides, dict) else
+                 [parse_override(o) if isinstance(o, str) else tuple(o) for o in overrides or []])
+    set_keys = [k for k, _ in items]
 
     def at(key: str, msg: str) -> CaseError:
+        """Blame the --set that wrote ``key`` (or a table around or inside it), else the file."""
+        if any(key == k or key.startswith(k + ".") or k.startswith(key + ".") for k in set_keys):
+            return CaseError(f"{path.stem}: --set {key}: {msg}")
         return CaseError(f"{path}: {key}: {msg}")
 
     try:
         raw = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as e:
         raise CaseError(f"{path}: not valid TOML: {e}") from None
-    items = list(overrides.items() if isinstance(overrides, dict) else
-                 [parse_override(o) if isinstance(o, str) else tuple(o) for o in overrides or []])
     in_3d = raw.pop("in_3d", {})
     if not isinstance(in_3d, dict):
         raise at("in_3d", f"expected a table of the keys a 3D run replaces, got {_type_name(in_3d)}")
@@ -401,9 +426,9 @@ def load(name: str, overrides: list[str] | list[tuple] | dict | None = None) -> 
     if not isinstance(raw.get("kind"), str):
         raise at("kind", "missing required key (a string naming the validation kind)")
     try:
-        kind = get_kind(raw["kind"])
-    except KeyError as e:
-        raise at("kind", str(e.args[0])) from None
+        kind = kinds.get(raw["kind"])
+    except kinds.KindError as e:
+        raise at("kind", str(e)) from None
     # a kind that simulates shares COMMON_SCHEMA; one that does not (kernels) brings its own
     schema = getattr(kind, "SCHEMA", None) or dict(COMMON_SCHEMA, geometry=kind.GEOMETRY_SCHEMA)
     gates = raw.pop("gates", {})

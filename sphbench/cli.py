@@ -16,7 +16,7 @@ from rich.table import Table
 from . import __version__, case as case_mod, solvers
 from .case import CaseError
 from .solvers import SolverError
-from .validations import get_kind
+from .kinds import get as get_kind
 
 EXIT_OK, EXIT_GATE, EXIT_ERROR = 0, 1, 2
 

@@ -43,5 +43,5 @@ def kind(module_file: str) -> str:
     """A built-in validation kind: its module, what all kinds share, and the reference data."""
     from . import refdata
 
-    return source_digest([Path(module_file).resolve(), "validations/common.py", "validations/__init__.py",
+    return source_digest([Path(module_file).resolve(), "validations/common.py",
                           *VOCABULARY, refdata.REFERENCE_DIR])

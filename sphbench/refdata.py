@@ -6,12 +6,11 @@ import csv
 import tomllib
 from dataclasses import dataclass
 from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 
-from .case import ROOT
-
-REFERENCE_DIR = ROOT / "reference"
+REFERENCE_DIR = Path(__file__).resolve().parent / "data" / "reference"  # top-level reference/ in the repository
 
 
 @dataclass(frozen=True)

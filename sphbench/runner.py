@@ -30,7 +30,7 @@ from . import gates as gates_mod
 from . import identity, results, solvers, store
 from .case import Case
 from .solvers import SolverBlewUp, SolverError
-from .validations import get_kind
+from .kinds import get as get_kind
 from .vtk import VtkSeries
 
 

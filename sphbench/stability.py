@@ -31,7 +31,7 @@ def verdict(status: str) -> tuple[str, float]:
 
 def error_metric(name: str) -> str:
     """The metric a stable cell reports: the case's first gate, else its first metric."""
-    from .validations import get_kind
+    from .kinds import get as get_kind
 
     c = case_mod.load(name)
     return next(iter(g for g in c["gates"] if g != "baseline"), None) or next(iter(get_kind(c.kind).METRICS))

@@ -7,7 +7,9 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 from sphbench import case as case_mod
 from sphbench.case import COMMON_SCHEMA, CaseError, Field
 from sphbench.sweep import split_values
-from sphbench.validations import KINDS, get_kind
+from sphbench.kinds import get as get_kind, names
+
+KINDS = names()
 
 SCALARS = st.one_of(st.booleans(), st.integers(-10**20, 10**20), st.floats(allow_nan=True, allow_infinity=True),
                     st.floats(-1e3, 1e3), st.integers(-5, 50), st.text(max_size=12),
