@@ -28,6 +28,9 @@ CASES_DIR = Path(__file__).resolve().parent / "data" / "cases"  # the standard c
 class CaseError(ValueError):
     """A case file or override is invalid; the message is one line naming file and key."""
 
+    def __init__(self, msg: str):
+        super().__init__(str(msg).replace("\r", "\\r").replace("\n", "\\n"))  # one line, whatever a key holds
+
 
 REQUIRED = object()
 

@@ -7,6 +7,7 @@ is breached; 2 bad input (case file, override, solver) or the run failed or went
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from pathlib import Path
 
@@ -26,8 +27,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"sphbench {__version__}")
     sub = p.add_subparsers(dest="verb", required=True)
 
-    ls = sub.add_parser("list", help="list cases or solvers")
-    ls.add_argument("what", choices=["cases", "solvers"])
+    ls = sub.add_parser("list", help="list cases, solvers, kinds, or a solver's options",
+                        description="list cases (name, kind, tags, where it comes from, description), solvers, "
+                                    "validation kinds, or 'list options SOLVER' (name, type, default, meaning).")
+    ls.add_argument("what", choices=["cases", "solvers", "kinds", "options"])
+    ls.add_argument("solver", nargs="?", help="with 'options': the solver whose options to list")
 
     run = sub.add_parser("run", help="run a case, compare with its reference, write results",
                          description="Run CASE (a name from cases/ or a path to a .toml file) on a "
@@ -89,6 +93,10 @@ def _parser() -> argparse.ArgumentParser:
     rp.add_argument("--out", type=Path, default=Path("reports"))
     rp.add_argument("--title", help="page title (default: sphbench report)")
     run.add_argument("--report", action="store_true", help="refresh <out>/index.html after the run")
+    for verb in (ls, run, sw, gt, st):
+        verb.add_argument("--cases", dest="cases_dirs", action="append", type=Path, default=[], metavar="DIR",
+                          help="a folder of case files, searched before $SPHBENCH_CASES and the standard cases "
+                               "(repeatable)")
     return p
 
 
@@ -215,17 +223,50 @@ def _sweep(args, console: Console) -> int:
     return EXIT_OK if all(r.status == "completed" for r in runs) else EXIT_ERROR
 
 
-def _list(what: str, console: Console) -> int:
+def _first_sentence(text: str) -> str:
+    """Up to the first full stop that ends a sentence (not one of "sec.", "eqs.", "et al.")."""
+    for m in re.finditer(r"\.(\s|$)", text):
+        word = text[:m.start()].rsplit(None, 1)[-1] if text[:m.start()].strip() else ""
+        if word.lower() not in _ABBREVIATIONS and not re.fullmatch(r"[A-Z]", word):
+            return text[:m.start() + 1]
+    return text
+
+
+_ABBREVIATIONS = {"sec", "secs", "eq", "eqs", "al", "fig", "figs", "e.g", "i.e", "cf", "vs", "ref", "approx", "no"}
+
+
+def _list(args, console: Console) -> int:
+    what = args.what
+    if what == "options":
+        if not args.solver:
+            raise SolverError("list options needs a solver name, e.g. sphbench list options splishsplash")
+        cls = solvers.get(args.solver)
+        table = Table("option", "type", "default", "meaning", title=f"options of {args.solver} (keys of a case's solver table)")
+        for name, opt in getattr(cls, "options", {}).items():
+            table.add_row(name, opt.describe(), "-" if opt.default is None else repr(opt.default), opt.doc)
+        console.print(table if table.row_count else f"{args.solver} takes no options")
+        return EXIT_OK
+    if what == "kinds":
+        from . import kinds
+
+        table = Table("kind", "module", "status", "metrics")
+        for col in table.columns:
+            col.overflow = "fold"
+        for e in kinds.available():
+            table.add_row(e.name, e.target, "available" if e.module else f"[red]unavailable[/red]: {e.error}",
+                          ", ".join(e.module.METRICS) if e.module else "")
+        console.print(table)
+        return EXIT_OK
     if what == "cases":
-        table = Table("name", "kind", "tags", "description")
+        table = Table("name", "kind", "tags", "from", "description")
         for col in table.columns:
             col.overflow = "fold"  # never cut an error or a name at the terminal's width
-        for name in case_mod.case_names():
+        for name, path in case_mod.catalog().items():
             try:
                 c = case_mod.load(name)
-                table.add_row(name, c.kind, ", ".join(c.tags), c["description"].split(". ")[0].rstrip(".") + ".")
+                table.add_row(name, c.kind, ", ".join(c.tags), case_mod.source(path), _first_sentence(c["description"]))
             except CaseError as e:
-                table.add_row(name, "?", "", f"[red]invalid: {e}[/red]")
+                table.add_row(name, "?", "", case_mod.source(path), f"[red]invalid: {e}[/red]")
     else:
         table = Table("name", "version", "status", "can model")
         for col in table.columns:
@@ -318,8 +359,9 @@ def main(argv: list[str] | None = None) -> int:
 
     restore = raise_on_sigterm()
     try:
+        case_mod.add_case_folders(getattr(args, "cases_dirs", None) or [])
         if args.verb == "list":
-            return _list(args.what, console)
+            return _list(args, console)
         if args.verb == "sweep":
             return _sweep(args, console)
         if args.verb == "gate":

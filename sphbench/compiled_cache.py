@@ -15,7 +15,7 @@ from pathlib import Path
 
 from .identity import source_digest
 
-COMPILED = ("kernels.py", "neighbors.py", "sdf.py", "solvers/reference/physics.py")
+COMPILED = ("kernels.py", "sdf.py", "scene.py", "solvers/reference/neighbors.py", "solvers/reference/physics.py")
 
 
 def cache_dir(compiled=COMPILED) -> Path:

@@ -15,7 +15,7 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parent
 
 # the shared vocabulary every kind and the reference solver build on
-VOCABULARY = ("case.py", "scene.py", "sdf.py", "kernels.py", "neighbors.py", "analytic.py", "metrics.py",
+VOCABULARY = ("case.py", "scene.py", "sdf.py", "kernels.py", "analytic.py", "metrics.py",
               "refdata.py")
 
 

@@ -93,7 +93,7 @@ def dataset(case: Case, run: dict, status: str, evaluation, gates: list[GateResu
         "tags": ",".join(case.tags), "parameters": case.toml(), "parameters_digest": case.digest(),
         "overrides": case.overrides_toml(), "gate_overrides": ",".join(case.gate_overrides),
         "solver": run["solver"], "solver_version": run["solver_identity"],
-        "solver_options": tomli_w.dumps(run["solver_options"]), "kind_identity": run["kind_identity"],
+        "solver_options": tomli_w.dumps({k: v for k, v in run["solver_options"].items() if v is not None}), "kind_identity": run["kind_identity"],
         "run_key": run["run_key"], "status": status,
         "sphbench_version": __version__, "git_commit": commit,
         "git_dirty": "unknown" if dirty is None else ("yes" if dirty else "no"),

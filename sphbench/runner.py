@@ -250,11 +250,11 @@ def identify(case: Case, solver_name: str) -> tuple[object, dict]:
     kind_identity = getattr(kind, "IDENTITY", None) or identity.kind(kind.__file__)
     if not getattr(kind, "SIMULATES", True):
         solver, name, version = None, NO_SOLVER, "-"
+        options = {}
     else:
-        solver_cls = solvers.get(solver_name)
-        solver, name = solver_cls(case["solver"]), solver_name
+        (solver, options), name = solvers.create(solver_name, case["solver"]), solver_name
         version = solver.version()
-    return solver, {"solver": name, "solver_identity": version, "solver_options": dict(case.params.get("solver", {})),
+    return solver, {"solver": name, "solver_identity": version, "solver_options": options,
                     "kind_identity": kind_identity,
                     "run_key": store.run_key(case.digest(), kind_identity, name, version)}
 

@@ -6,6 +6,7 @@ scene and a solver must not build it ("model only what a scene needs").
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -69,6 +70,10 @@ class Scene:
     at_rest_after: float | None = None  # s; kinetic energy may not grow after this (None: not checked)
     ke_growth: float = 10.0
 
+    def gravity_factor(self, t: float) -> float:
+        """The share of gravity acting at time ``t`` (``gravity_factor``)."""
+        return gravity_factor(t, self.physics.gravity_ramp)
+
     def observation_times(self) -> tuple[np.ndarray, np.ndarray]:
         """All times a validation observes, and which of them are outputs."""
         times = np.union1d(self.output_times, self.sample_times)
@@ -96,6 +101,14 @@ class Scene:
         if p.body_force is not None:
             req["body_force"] = True
         return req
+
+
+def gravity_factor(t: float, ramp: float) -> float:
+    """Gravity ramp g(t) = g (sin((t/ramp - 1/2) pi) + 1) / 2 for t < ramp (Adami et al. 2012);
+    plain Python that the reference solver also compiles with numba."""
+    if ramp <= 0.0 or t >= ramp:
+        return 1.0
+    return 0.5 * (math.sin((t / ramp - 0.5) * math.pi) + 1.0)
 
 
 def lattice(lo, hi, dx: float) -> np.ndarray:

@@ -16,7 +16,7 @@ def test_an_edit_to_any_compiled_module_moves_the_cache(tmp_path):
         shutil.copy(PACKAGE / name, copy)
     before = compiled_cache.cache_dir(copies)
     assert before == compiled_cache.cache_dir()  # same sources, same folder
-    with open(tmp_path / "neighbors.py", "a") as f:
+    with open(tmp_path / "solvers/reference/neighbors.py", "a") as f:
         f.write("\n# an edit in a callee of physics.py\n")
     assert compiled_cache.cache_dir(copies) != before
 

@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 from scipy.spatial import cKDTree
 
-from sphbench.neighbors import neighbor_pairs
+from sphbench.solvers.reference.neighbors import neighbor_pairs
 
 
 def brute_pairs(x, h, box=None):
@@ -68,7 +68,7 @@ def test_skipped_particles_get_their_searched_neighbours_by_transposition(dim, m
     """The reference solver searches from fluid particles only and transposes into the wall
     particles' lists: each list must equal brute force (fluid: everyone; wall: fluid only),
     and a too-small maxnb must be reported, not overrun."""
-    from sphbench.neighbors import CellList, find_neighbors, transpose_into
+    from sphbench.solvers.reference.neighbors import CellList, find_neighbors, transpose_into
     rng = np.random.default_rng(3)
     x = rng.random((800, dim))
     h = 0.1 if dim == 2 else 0.2
@@ -96,7 +96,7 @@ def test_reference_lists_reach_past_the_support(dim, periodic):
     """The reference solver lists pairs out to (1 + SKIN) h, beyond one support radius: every
     list equals brute force at that radius (with cells of edge h, pairs two cells apart
     within 1.1 h were missed)."""
-    from sphbench.neighbors import table_size
+    from sphbench.solvers.reference.neighbors import table_size
     from sphbench.solvers.reference import physics as ph
 
     rng = np.random.default_rng(11)
@@ -120,7 +120,7 @@ def test_reference_lists_reach_past_the_support(dim, periodic):
 @given(st.floats(1e-3, 1.0), st.lists(st.one_of(st.just(0.0), st.floats(2.0, 50.0)), min_size=2, max_size=3))
 def test_cells_are_never_smaller_than_the_search_radius(reach, periods_in_reach):
     """Periods are at least two search radii (``check_period``); open axes have period 0."""
-    from sphbench.neighbors import grid
+    from sphbench.solvers.reference.neighbors import grid
 
     period = np.array(periods_in_reach) * reach
     edge, ncell = grid(reach, period)

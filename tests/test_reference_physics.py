@@ -52,8 +52,12 @@ def test_gravity_accelerates_a_free_periodic_box(make_periodic_scene):
 
 
 def test_unknown_option_refused():
-    with pytest.raises(SolverError, match="takes no options"):
-        ReferenceSolver({"turbo": True})
+    from sphbench import solvers
+
+    with pytest.raises(SolverError, match="has no option 'turbo'"):
+        solvers.create("reference", {"turbo": True})
+    solver, options = solvers.create("reference", {})
+    assert isinstance(solver, ReferenceSolver) and options == {}
 
 
 def test_morris_viscosity_decays_a_shear_wave_at_the_physical_rate(make_periodic_scene):

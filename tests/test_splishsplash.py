@@ -45,14 +45,14 @@ def test_refuses_periodic_body_force_case(tmp_path):
 
 def test_unknown_method_is_refused():
     from sphbench.solvers.splishsplash import SplishSplashSolver
-    with pytest.raises(SolverError, match="solver.method must be one of wcsph, dfsph"):
+    with pytest.raises(SolverError, match="option 'method': expected one of 'wcsph', 'dfsph'"):
         SplishSplashSolver({"method": "sph"})
 
 
 @pytest.mark.parametrize("bad", ["abc", -0.01, True])
 def test_bad_viscosity_option_is_refused(bad):
     from sphbench.solvers.splishsplash import SplishSplashSolver
-    with pytest.raises(SolverError, match="solver.viscosity must be a kinematic viscosity"):
+    with pytest.raises(SolverError, match="option 'viscosity': (expected float|must be >= 0)"):
         SplishSplashSolver({"viscosity": bad})
 
 

@@ -9,12 +9,13 @@ import importlib
 from dataclasses import dataclass
 from importlib.metadata import entry_points
 
-from .base import Capabilities, Frame, Solver, SolverBlewUp, SolverError, Stats
+from .base import Capabilities, Frame, Option, Solver, SolverBlewUp, SolverError, Stats, resolve_options
 
 BUILTINS = {"reference": "sphbench.solvers.reference:ReferenceSolver"}
 GROUP = "sphbench.solvers"
 
-__all__ = ["Capabilities", "Frame", "Solver", "SolverBlewUp", "SolverError", "Stats", "SolverEntry", "available", "get"]
+__all__ = ["Capabilities", "Frame", "Option", "Solver", "SolverBlewUp", "SolverError", "Stats", "SolverEntry",
+           "available", "create", "get"]
 
 
 @dataclass
@@ -44,32 +45,50 @@ def _entry(name: str, target: str, hint: str | None = None) -> SolverEntry:
         return SolverEntry(name, target, error=f"{msg}{'; ' + hint if hint else ''}")
 
 
-def available() -> list[SolverEntry]:
-    """Every known solver, loadable or not."""
-    found = {n: _entry(n, t) for n, t in BUILTINS.items()}
+def _registered() -> dict:
+    """Name -> entry point (or built-in target), importing none of them."""
+    found: dict = dict(BUILTINS)
     for ep in entry_points(group=GROUP):
-        if ep.name not in found:
-            found[ep.name] = _entry(ep.name, ep.value, hint=_install_hint(ep))
-    return list(found.values())
+        found.setdefault(ep.name, ep)
+    return found
+
+
+def _load_entry(name: str, target) -> SolverEntry:
+    if isinstance(target, str):
+        return _entry(name, target)
+    return _entry(name, target.value, hint=_install_hint(target))
+
+
+def available() -> list[SolverEntry]:
+    """Every known solver, loadable or not (this imports each of them)."""
+    return [_load_entry(n, t) for n, t in _registered().items()]
 
 
 def _install_hint(ep) -> str | None:
     dist = getattr(ep, "dist", None)
-    extras = getattr(ep, "extras", None)
     if dist is not None and dist.name == "sphbench":
-        return f"install it with: pip install -e '.[{ep.name}]'"
-    return None if not extras else f"install the extra {extras}"
+        return f"install the extra: pip install 'sphbench[{ep.name}]' (from a checkout: pip install -e '.[{ep.name}]')"
+    return None
 
 
 def get(name: str) -> type:
-    """The solver class for ``name`` (registry name or ``pkg.module:Class``)."""
+    """The solver class for ``name`` (registry name or ``pkg.module:Class``); imports that
+    solver alone."""
     if ":" in name:
         entry = _entry(name, name)
     else:
-        entries = {e.name: e for e in available()}
-        if name not in entries:
-            raise SolverError(f"unknown solver {name!r} (known: {', '.join(sorted(entries))})")
-        entry = entries[name]
+        registered = _registered()
+        if name not in registered:
+            raise SolverError(f"unknown solver {name!r} (known: {', '.join(sorted(registered))})")
+        entry = _load_entry(name, registered[name])
     if entry.error:
         raise SolverError(f"solver {name!r} cannot be loaded: {entry.error}")
     return entry.cls
+
+
+def create(name: str, options: dict | None = None):
+    """An instance of solver ``name`` with its options checked and defaults filled in;
+    returns (solver, resolved options)."""
+    cls = get(name)
+    resolved = resolve_options(name, getattr(cls, "options", {}), dict(options or {}))
+    return cls(resolved), resolved

@@ -64,6 +64,57 @@ class Capabilities:
         return "; ".join(parts)
 
 
+@dataclass(frozen=True)
+class Option:
+    """One option a solver takes (a key of the case's ``[solver]`` table): its type
+    (``float``, ``int``, ``str`` or ``bool``), default (None: unset), one-line doc, and
+    optionally the allowed values or a minimum."""
+
+    type: type
+    default: object = None
+    doc: str = ""
+    choices: tuple = ()
+    minimum: float | None = None
+
+    def check(self, value):
+        """The value, normalised (an int where a float is asked for becomes a float), or
+        ValueError with the reason."""
+        ok = isinstance(value, self.type) and not (self.type is not bool and isinstance(value, bool))
+        if self.type is float and isinstance(value, int) and not isinstance(value, bool):
+            value, ok = float(value), True
+        if not ok:
+            raise ValueError(f"expected {self.type.__name__}, got {type(value).__name__} {value!r}")
+        if self.choices and value not in self.choices:
+            raise ValueError(f"expected one of {', '.join(map(repr, self.choices))}, got {value!r}")
+        if self.minimum is not None and not value >= self.minimum:
+            raise ValueError(f"must be >= {self.minimum:g}, got {value!r}")
+        return value
+
+    def describe(self) -> str:
+        allowed = f" ({' | '.join(map(str, self.choices))})" if self.choices else ""
+        return f"{self.type.__name__}{allowed}"
+
+
+def resolve_options(solver: str, declared: dict[str, Option], given: dict) -> dict:
+    """``given`` checked against ``declared``, defaults filled in; SolverError (one line)
+    for an unknown or ill-typed option."""
+    for key in given:
+        if key not in declared:
+            known = ", ".join(sorted(declared)) or "none"
+            raise SolverError(f"solver {solver!r} has no option {key!r} (its options: {known}; "
+                              f"see sphbench list options {solver})")
+    out = {}
+    for key, opt in declared.items():
+        if given.get(key) is None:  # unset (TOML has no null: None only comes from resolved options)
+            out[key] = opt.default
+            continue
+        try:
+            out[key] = opt.check(given[key])
+        except ValueError as e:
+            raise SolverError(f"solver {solver!r} option {key!r}: {e}") from None
+    return out
+
+
 @dataclass
 class Frame:
     """Fluid particle state at one time, in SI units, in the scene's particle order."""
@@ -93,6 +144,7 @@ class Stats:
 class Solver(Protocol):
     name: ClassVar[str]
     capabilities: ClassVar[Capabilities]
+    options: ClassVar[dict[str, Option]]  # what [solver] may hold; the constructor gets them resolved
 
     def __init__(self, options: dict | None = None) -> None: ...
     def version(self) -> str: ...

@@ -46,8 +46,7 @@ ctypes.CDLL("libGLdispatch.so.0", mode=ctypes.RTLD_GLOBAL)  # before the import,
 import pysplishsplash as sps  # noqa: E402
 
 from ..scene import Scene  # noqa: E402
-from .base import Capabilities, Frame, SolverError, Stats  # noqa: E402
-from .reference.physics import gravity_factor  # noqa: E402
+from .base import Capabilities, Frame, Option, SolverError, Stats, resolve_options  # noqa: E402
 
 METHODS = {"wcsph": 0, "dfsph": 4}
 WALL_GAP = 1.2  # boundary-particle surface this many radii outside the wall (module doc)
@@ -62,19 +61,16 @@ class SplishSplashSolver:
         dimension=frozenset({3}), eos=frozenset({"tait"}), boundary=frozenset({"wall_particles"}),
         viscosity=frozenset({"artificial", "seed", "morris"}), pressure_gradient=frozenset({"symmetric"}),
         periodic=False, gravity_ramp=True, body_force=False)
+    options = {
+        "method": Option(str, "wcsph", "WCSPH (explicit, weakly compressible) or DFSPH (divergence-free)",
+                         choices=tuple(METHODS)),
+        "viscosity": Option(float, None, "Standard viscosity nu, m^2/s (default: the scene's nu, or alpha's "
+                                         "shear equivalent)", minimum=0.0),
+    }
 
     def __init__(self, options: dict | None = None):
-        options = dict(options or {})
-        self.method = options.pop("method", "wcsph")
-        self.viscosity = options.pop("viscosity", None)
-        if self.viscosity is not None and (isinstance(self.viscosity, bool) or not isinstance(self.viscosity, (int, float))
-                                           or not self.viscosity >= 0):
-            raise SolverError(f"splishsplash solver.viscosity must be a kinematic viscosity >= 0 in m^2/s, "
-                              f"got {self.viscosity!r}")
-        if self.method not in METHODS:
-            raise SolverError(f"splishsplash solver.method must be one of {', '.join(METHODS)}, got {self.method!r}")
-        if options:
-            raise SolverError(f"splishsplash takes options method, viscosity; unknown: {', '.join(options)}")
+        options = resolve_options(self.name, self.options, options or {})
+        self.method, self.viscosity = options["method"], options["viscosity"]
         self._stats = Stats(threads=int(os.environ.get("OMP_NUM_THREADS", os.cpu_count() or 1)))
         self.base = None
 
@@ -157,7 +153,7 @@ class SplishSplashSolver:
         try:
             while self.tm.getTime() < t - 1e-12:
                 if g is not None and self.scene.physics.gravity_ramp > 0:
-                    f = gravity_factor(self.tm.getTime(), self.scene.physics.gravity_ramp)
+                    f = self.scene.gravity_factor(self.tm.getTime())
                     self.sim.setVec3ValueReal(self.sim.GRAVITATION, [float(c * f) for c in g])
                 self.base.timeStepNoGUI()
                 self._stats.steps += 1

@@ -10,7 +10,7 @@ import numba
 import numpy as np
 import pytest
 
-from sphbench.neighbors import CellList
+from sphbench.solvers.reference.neighbors import CellList
 from sphbench.scene import EOS, Boundary, Physics, Scene, lattice
 from sphbench.sdf import BoxContainer
 from sphbench.solvers.reference import ReferenceSolver

@@ -37,8 +37,9 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from ... import scene
 from ...kernels import kernel_dw, kernel_lap, kernel_w
-from ...neighbors import counting_sort, find_neighbors, grid, hash_particles, min_image, transpose_into
+from .neighbors import counting_sort, find_neighbors, grid, hash_particles, min_image, transpose_into
 from ...sdf import box_container_sdf
 
 # float parameters
@@ -140,12 +141,7 @@ def wall_pass(t, x, v, wall, rho, p, nbr, count, period, fp, ip, gravity, vb):
             vb[i, 2] = -v2 * inv
 
 
-@njit(cache=True)
-def gravity_factor(t, ramp):
-    """Gravity ramp g(t) = g (sin((t/ramp - 1/2) pi) + 1) / 2 for t < ramp (Adami et al. 2012)."""
-    if ramp <= 0.0 or t >= ramp:
-        return 1.0
-    return 0.5 * (math.sin((t / ramp - 0.5) * math.pi) + 1.0)
+gravity_factor = njit(cache=True)(scene.gravity_factor)  # one definition, shared with other solvers
 
 
 @njit(cache=True, parallel=True)

@@ -8,7 +8,7 @@ import numba
 import numpy as np
 
 from ... import __version__, identity, kernels
-from ...neighbors import check_period, table_size
+from .neighbors import check_period, table_size
 from ...scene import Scene, wall_lattice
 from ..base import Capabilities, Frame, SolverBlewUp, SolverError, Stats
 from . import physics as ph
@@ -41,7 +41,7 @@ def rest_mass(kernel: str, dim: int, dx: float, h: float, rho0: float) -> float:
 class ReferenceSolver:
     """Weakly compressible SPH of the seed note (see ``physics`` for equations and choices).
 
-    Options (``[solver]`` table): none yet; unknown options are refused.
+    It takes no options (``[solver]`` must be empty).
     """
 
     name = "reference"
@@ -55,10 +55,9 @@ class ReferenceSolver:
         gravity_ramp=True,
         body_force=True,
     )
+    options: dict = {}
 
     def __init__(self, options: dict | None = None):
-        if options:
-            raise SolverError(f"reference solver takes no options, got: {', '.join(options)}")
         self._stats = Stats(threads=numba.get_num_threads(),
                             dt_limiter_counts={k: 0 for k in _LIMITERS})
         self.dt_log: list[np.ndarray] = []

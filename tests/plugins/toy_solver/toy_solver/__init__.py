@@ -5,7 +5,7 @@ as a buggy plugin would."""
 
 import numpy as np
 
-from sphbench.solvers import Capabilities, Frame, Stats
+from sphbench.solvers import Capabilities, Frame, Option, Stats
 
 
 class ToySolver:
@@ -14,6 +14,7 @@ class ToySolver:
         dimension=frozenset({2}), eos=frozenset({"tait", "linear"}),
         boundary=frozenset({"penalty", "wall_particles"}), viscosity=frozenset({"artificial", "seed"}),
         pressure_gradient=frozenset({"symmetric"}), periodic=False, gravity_ramp=True, body_force=False)
+    options = {"crash_at": Option(float, None, "raise ZeroDivisionError past this time, s", minimum=0.0)}
 
     def __init__(self, options=None):
         self._stats = Stats()
