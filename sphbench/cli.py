@@ -46,6 +46,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--threads", type=int, help="compute threads (default: all cores)")
     run.add_argument("--max-wall", type=float, metavar="S", help="end the run as 'failed: budget' after S s of wall time")
     run.add_argument("--max-steps", type=int, metavar="N", help="end the run as 'failed: budget' after N steps")
+    run.add_argument("--json", action="store_true", help="print one JSON summary instead of tables")
     sw = sub.add_parser("sweep", help="run the product of listed values; metrics against spacing with fitted order",
                         description="Run CASE for every combination of the listed values (each stored as usual; "
                                     "identical runs already in --out are reused), then print each metric against "
@@ -58,6 +59,7 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--out", type=Path, default=Path("reports"))
     sw.add_argument("--force", action="store_true", help="rerun even where an identical run exists")
     sw.add_argument("--quiet", action="store_true")
+    sw.add_argument("--json", action="store_true", help="print one JSON summary instead of tables")
     gt = sub.add_parser("gate", help="run cases (or read results) and judge their gates, for CI",
                         description="Run the named cases (default: every case tagged 'ci') and evaluate their "
                                     "gates, or with --from judge results already on disk. Exit status: 0 every "
@@ -75,6 +77,7 @@ def _parser() -> argparse.ArgumentParser:
     gt.add_argument("--allow-overrides", action="store_true",
                     help="let --set gates.… change bounds (marked 'overridden' in the table, results and JUnit)")
     gt.add_argument("--quiet", action="store_true")
+    gt.add_argument("--json", action="store_true", help="print one JSON summary instead of gate lines")
     st = sub.add_parser("stability", help="stable / unstable / failed over a grid of one or two varied keys",
                         description="Run CASE over the grid of one or two --vary KEY=V1,V2,... (reusing stored "
                                     "runs), print the map (stable with its error, unstable with the time, failed) "
@@ -87,6 +90,11 @@ def _parser() -> argparse.ArgumentParser:
     st.add_argument("--out", type=Path, default=Path("reports"))
     st.add_argument("--max-wall", type=float, default=300.0, metavar="S", help="budget per run (default 300 s)")
     st.add_argument("--quiet", action="store_true")
+    cs = sub.add_parser("check-solver", help="drive a solver through the contract on a tiny scene, report violations",
+                        description="Run solver NAME on a tiny resting column and check every rule of the solver "
+                                    "contract (frame shapes, dtypes, times, particle order, units, stats), one line "
+                                    "each. Exit status: 0 every rule holds, 2 a rule is broken or the solver failed.")
+    cs.add_argument("solver")
     rp = sub.add_parser("report", help="write one self-contained HTML page from the runs in --out",
                         description="Read <out>/runs/**/results.nc and write <out>/index.html (inline figures, "
                                     "no network, no JavaScript).")
@@ -125,6 +133,18 @@ def _stability(args, console: Console) -> int:
     console.print(table)
     console.print(f"map: {ds.attrs['path']}")
     return EXIT_OK
+
+
+def _check_solver(args, console: Console) -> int:
+    from .contract import check
+
+    checks = check(args.solver)
+    for c in checks:
+        word = "SKIP" if c.passed is None else ("PASS" if c.passed else "FAIL")
+        console.print(f"{word}  {c.rule}{'' if c.passed or not c.detail else ': ' + c.detail}", markup=False)
+    broken = sum(c.passed is False for c in checks)
+    console.print(f"{args.solver}: {len(checks) - broken} of {len(checks)} rules hold", markup=False)
+    return EXIT_OK if not broken else EXIT_ERROR
 
 
 def _is_gate_key(override: str) -> bool:
@@ -166,12 +186,23 @@ def _gate(args, console: Console) -> int:
             if skipped:
                 console.print(f"{name}: --set {', '.join(skipped)} does not apply to this kind, ignored", markup=False)
             case = case_mod.load(name, [o for o, k in zip(args.overrides, keys) if k not in skipped])
-            outcome = run_or_reuse(case, args.solver, args.out, args.force, console=console, progress=not args.quiet)
-            if outcome.reused:
+            outcome = run_or_reuse(case, args.solver, args.out, args.force, console=console,
+                                   progress=not (args.quiet or args.json))
+            if args.json:
+                pass
+            elif outcome.reused:
                 console.print(f"{name}: reused {outcome.run_dir} (same run key; --force reruns)", markup=False)
             elif not outcome.completed:
                 console.print(f"{name}: {outcome.status}", markup=False)
             verdicts.append(ci.verdict(store.read(outcome.run_dir), case, args.baseline))
+    code = ci.exit_status(verdicts)
+    if args.junit:
+        ci.junit(verdicts, args.junit)
+    if args.json:
+        _print_json(console, {"exit_status": code, "junit": str(args.junit) if args.junit else None, "verdicts": [
+            {"case": v.case, "solver": v.solver, "status": v.status, "run": str(v.path), "gates": _gates_json(v.gates),
+             "notes": v.notes, "overrides": v.overrides} for v in verdicts]})
+        return code
     for v in verdicts:
         if not v.completed:
             console.print(f"{v.case:<16} {'(run)':<30} {v.status}  ERROR", markup=False)
@@ -187,9 +218,7 @@ def _gate(args, console: Console) -> int:
     console.print(f"total: {n - failed} passed, {failed} failed, {broken} runs failed, unstable or incomplete, "
                   f"{len(verdicts)} results", markup=False)
     if args.junit:
-        ci.junit(verdicts, args.junit)
         console.print(f"junit: {args.junit}")
-    code = ci.exit_status(verdicts)
     if code == ci.EXIT_NOTHING:
         console.print("nothing to evaluate: no matching cases or results", markup=False)
     return code
@@ -200,7 +229,15 @@ def _sweep(args, console: Console) -> int:
 
     if not args.sets:
         raise CaseError("sweep needs at least one --set KEY=V1,V2,...")
-    runs = run_sweep(args.case, args.sets, args.solver, args.out, args.force, console, not args.quiet)
+    runs = run_sweep(args.case, args.sets, args.solver, args.out, args.force, console, not (args.quiet or args.json))
+    code = EXIT_OK if all(r.status == "completed" for r in runs) else EXIT_ERROR
+    if args.json:
+        _print_json(console, {
+            "case": args.case, "solver": args.solver, "exit_status": code,
+            "runs": [{"overrides": r.overrides, "spacing_m": r.spacing, "status": r.status, "metrics": r.metrics,
+                      "wall_time_s": r.wall_time_s, "reused": r.reused, "results": str(r.path)} for r in runs],
+            "orders": [{"settings": o, "metric": m, "order": order} for o, m, order in orders(runs)]})
+        return code
     spacings = sorted({r.spacing for r in runs if r.spacing == r.spacing}, reverse=True)
     fits = {(tuple(o.items()), m): order for o, m, order in orders(runs)}
 
@@ -220,7 +257,29 @@ def _sweep(args, console: Console) -> int:
         cost.add_row(", ".join(f"{k.split('.')[-1]}={v}" for k, v in r.overrides.items()), f"{r.spacing:.3g}",
                      f"{r.wall_time_s:.1f}", "reused" if r.reused else (r.status if r.status != "completed" else "ran"))
     console.print(cost)
-    return EXIT_OK if all(r.status == "completed" for r in runs) else EXIT_ERROR
+    return code
+
+
+def _gates_json(gates) -> list[dict]:
+    return [{"metric": g.metric, "value": g.value, "bound": g.bound, "passed": g.passed, "margin": g.margin,
+             "overridden": g.overridden} for g in gates]
+
+
+def _print_json(console: Console, data: dict) -> None:
+    """One JSON document on stdout; non-finite numbers become null (JSON has no NaN)."""
+    import json
+    import math
+
+    def clean(x):
+        if isinstance(x, float) and not math.isfinite(x):
+            return None
+        if isinstance(x, dict):
+            return {str(k): clean(v) for k, v in x.items()}
+        if isinstance(x, (list, tuple)):
+            return [clean(v) for v in x]
+        return x
+
+    console.file.write(json.dumps(clean(data), indent=1, default=str) + "\n")
 
 
 def _first_sentence(text: str) -> str:
@@ -330,17 +389,28 @@ def _run(args, console: Console) -> int:
             raise SolverError(f"--threads must be between 1 and {numba.config.NUMBA_NUM_THREADS}")
         numba.set_num_threads(args.threads)
     case = case_mod.load(args.case, args.overrides)
-    outcome = run_case(case, args.solver, args.out, console=console, progress=not args.quiet,
+    outcome = run_case(case, args.solver, args.out, console=console, progress=not (args.quiet or args.json),
                        max_wall=args.max_wall, max_steps=args.max_steps)
-    _summary(outcome, console)
+    code = EXIT_ERROR if not outcome.completed else (EXIT_OK if all(g.passed for g in outcome.gates) else EXIT_GATE)
+    report = None
     if args.report:
         from .report import build
 
-        console.print(f"report: {build(args.out)}")
+        report = build(args.out)
+    if args.json:
+        ev = outcome.evaluation
+        _print_json(console, {"case": case.name, "solver": outcome.solver, "status": outcome.status,
+                              "exit_status": code, "metrics": ev.metrics if ev else {},
+                              "units": ev.units if ev else {}, "gates": _gates_json(outcome.gates),
+                              "cost": outcome.cost, "results": str(outcome.results_path),
+                              "report": str(report) if report else None})
+        return code
+    _summary(outcome, console)
+    if report:
+        console.print(f"report: {report}")
     if not outcome.completed:
         console.print(f"[red]{outcome.status}[/red]")
-        return EXIT_ERROR
-    return EXIT_OK if all(g.passed for g in outcome.gates) else EXIT_GATE
+    return code
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -370,6 +440,8 @@ def main(argv: list[str] | None = None) -> int:
             return _stability(args, console)
         if args.verb == "report":
             return _report(args, console)
+        if args.verb == "check-solver":
+            return _check_solver(args, console)
         return _run(args, console)
     except (CaseError, SolverError, StoreError) as e:
         return fail(str(e))

@@ -14,6 +14,9 @@ def rel_l2(value, reference) -> float:
     return float(np.sqrt(np.sum((value - reference) ** 2)) / norm)
 
 
+EMPTY_BIN = "NaN marks a bin that holds no particle"  # the comment attribute of binned profiles
+
+
 def binned_mean(coord, values, edges) -> np.ndarray:
     """Mean of ``values`` in each bin of ``coord`` (nan for empty bins)."""
     coord, values = np.asarray(coord, float), np.asarray(values, float)

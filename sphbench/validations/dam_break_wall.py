@@ -61,14 +61,15 @@ def build_scene(case: Case) -> Scene:
     return common.block_in_box_scene(case, np.array(hi), height / case["resolution.particles_across"])
 
 
-def sensor_pressure(positions, pressure, density, mass: float, point, h: float) -> float:
-    """Shepard-normalised kernel interpolation of pressure at ``point`` (module doc)."""
+def sensor_pressure(positions, pressure, density, mass: np.ndarray, point, h: float) -> float:
+    """Shepard-normalised kernel interpolation of pressure at ``point`` (module doc), with
+    each particle's volume mass / density."""
     r = np.sqrt(np.sum((positions - point) ** 2, axis=1))
     near = r < h
     if not near.any():
         return 0.0
     k = kernels.get("wendland_c2", positions.shape[1])
-    w = k.w(r[near], h) * mass / density[near]
+    w = k.w(r[near], h) * np.broadcast_to(mass, r.shape)[near] / density[near]
     return float(np.sum(w * pressure[near]) / np.sum(w))
 
 
@@ -111,7 +112,8 @@ class Observer:
     def observe(self, frame) -> None:
         self.times.append(frame.time)
         self.pressure.append(sensor_pressure(frame.positions, frame.pressure, frame.density,
-                                             self.scene.mass, self.point, self.scene.support_radius))
+                                             frame.particle_mass(self.scene.mass), self.point,
+                                             self.scene.support_radius))
 
     def result(self) -> common.Evaluation:
         t = np.array(self.times)

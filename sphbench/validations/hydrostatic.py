@@ -84,7 +84,7 @@ class Observer:
         self.err.append(metrics.rel_l2(frame.pressure[sel], ref))
         sp = metrics.speeds(frame.velocities)
         self.vmax.append(float(sp.max()))
-        self.ke.append(float(0.5 * self.scene.mass * np.sum(sp**2)))
+        self.ke.append(float(0.5 * np.sum(frame.particle_mass(self.scene.mass) * sp**2)))
         self.height.append(float(frame.positions[:, 1].max() + 0.5 * self.scene.spacing))
         self.last = frame
 
@@ -100,7 +100,8 @@ class Observer:
         profiles = xr.Dataset(
             {
                 "pressure_sim": ("y", metrics.binned_mean(frame.positions[sel, 1], frame.pressure[sel], edges),
-                                 {"units": "Pa", "long_name": "particle pressure, binned by height (final frame)"}),
+                                 {"units": "Pa", "long_name": "particle pressure, binned by height (final frame)",
+                                  "comment": metrics.EMPTY_BIN}),
                 "pressure_ref": ("y", analytic.hydrostatic_pressure(centres, self.rho0, self.g, self.H),
                                  {"units": "Pa", "long_name": "rho0 g (H - y)"}),
             },

@@ -105,9 +105,10 @@ class Observer:
         ref_t = np.array([analytic.poiseuille_velocity(centres, t, self.F, self.nu, self.L) for t in self.times])
         prof = xr.Dataset(
             {"u_sim": ("y", self.u_binned[-1],
-                       {"units": "m/s", "long_name": f"particle u binned across the channel, t = {f.time:g} s"}),
+                       {"units": "m/s", "long_name": f"particle u binned across the channel, t = {f.time:g} s",
+                        "comment": metrics.EMPTY_BIN}),
              "u_ref": ("y", ref_t[-1], {"units": "m/s", "long_name": "series solution (Morris et al. 1997)"}),
-             "u_sim_profiles": (("time", "y"), np.array(self.u_binned), {"units": "m/s"}),
+             "u_sim_profiles": (("time", "y"), np.array(self.u_binned), {"units": "m/s", "comment": metrics.EMPTY_BIN}),
              "u_ref_profiles": (("time", "y"), ref_t, {"units": "m/s"})},
             coords={"y": ("y", centres, {"units": "m"})})
         err = np.array(self.err)

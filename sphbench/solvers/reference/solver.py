@@ -196,7 +196,7 @@ class ReferenceSolver:
         inv[self.ids] = np.arange(self.ids.size)
         inv = inv[: self.n_fluid]
         return Frame(time=self.t, positions=self.x[inv], velocities=self.v[inv],
-                     density=self.rho[inv], pressure=self.p[inv])
+                     density=self.rho[inv], pressure=self.p[inv], mass=np.full(inv.size, self.fp[ph.MASS]))
 
     def stats(self) -> Stats:
         return self._stats
