@@ -285,7 +285,7 @@ def _print_json(console: Console, data: dict) -> None:
 def _first_sentence(text: str) -> str:
     """Up to the first full stop that ends a sentence (not one of "sec.", "eqs.", "et al.")."""
     for m in re.finditer(r"\.(\s|$)", text):
-        word = text[:m.start()].rsplit(None, 1)[-1] if text[:m.start()].strip() else ""
+        word = text[:m.start()].rsplit(None, 1)[-1].lstrip("([{\"'") if text[:m.start()].strip() else ""
         if word.lower() not in _ABBREVIATIONS and not re.fullmatch(r"[A-Z]", word):
             return text[:m.start() + 1]
     return text

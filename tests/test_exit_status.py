@@ -1,5 +1,6 @@
 """Exit 1 means a breached gate and nothing else: every other failure is one line, exit 2."""
 
+import numpy as np
 import pytest
 
 from sphbench import cli, refdata
@@ -49,3 +50,24 @@ def test_a_bug_is_one_line_exit_2_with_the_traceback_kept(tmp_path, capsys, monk
     assert code == 2 and len(err.strip().splitlines()) == 1 and "ZeroDivisionError: a bug" in err
     path = err.split("traceback: ")[1].split(";")[0]
     assert "ZeroDivisionError" in open(path).read()
+
+
+def test_a_set_error_names_the_set_not_the_case_file(capsys):
+    one_line_exit_2(capsys, ["run", "hydrostatic", "--quiet", "--set", "time.cfl=-1"], "hydrostatic: --set time.cfl:")
+    assert ".toml" not in capsys.readouterr().err
+
+
+def test_results_store_counts_as_integers_and_explain_gate_variables(tmp_path):
+    import xarray as xr
+
+    assert cli.main(["run", "hydrostatic", "--quiet", "--out", str(tmp_path), *QUICK]) in (0, 1)
+    path, = tmp_path.glob("runs/hydrostatic/reference/*/results.nc")
+    with xr.open_dataset(path) as ds:
+        assert all(isinstance(ds.attrs[k], (int, np.integer)) for k in ("steps", "n_particles", "threads"))
+        assert all(ds[v].attrs.get("long_name") for v in ds.data_vars if v.startswith("gate_"))
+        assert "NaN" in ds["pressure_sim"].attrs["comment"]
+
+
+def test_descriptions_are_cut_at_a_sentence_end():
+    assert cli._first_sentence("A column (Adami et al. 2012, sec. 6). More.") == "A column (Adami et al. 2012, sec. 6)."
+    assert cli._first_sentence("Kernels (eqs. 4-5) checked.") == "Kernels (eqs. 4-5) checked."
