@@ -17,7 +17,7 @@ def poiseuille_peak(F: float, nu: float, L: float) -> float:
 
 def poiseuille_velocity(y, t: float, F: float, nu: float, L: float, rtol: float = 1e-12) -> np.ndarray:
     """Start-up plane Poiseuille flow between plates at y = 0 and L driven from rest by a body
-    force F (Morris, Fox & Zhu 1997; dossier 3):
+    force F (Morris, Fox & Zhu 1997, eq. 21):
     u = F/(2 nu) y (L - y) - sum_n 4 F L^2/(nu pi^3 (2n+1)^3) sin((2n+1) pi y/L) exp(-(2n+1)^2 pi^2 nu t/L^2),
     summed until the next term's amplitude is below ``rtol`` of the peak v0."""
     y = np.asarray(y, dtype=float)

@@ -137,7 +137,7 @@ def gate_bound(v):
 # ---- the common schema ------------------------------------------------------------------
 
 EOS_SCHEMA = {
-    "kind": Field(choice("tait", "linear"), doc="seed eq. 11 (tait) or eq. 12 (linear)"),
+    "kind": Field(choice("tait", "linear"), doc="tait (Monaghan 1994, gamma 7) or linear p = c0^2 (rho - rho0) (Müller et al. 2003)"),
     "rho0": Field(positive(), doc="rest density, kg/m^3"),
     "sound_speed": Field(positive(), doc="numerical sound speed c0, m/s"),
     "exponent": Field(number(1, lo_open=False), 7.0, "Tait exponent gamma (seed: 7)"),
@@ -145,13 +145,14 @@ EOS_SCHEMA = {
 }
 VISCOSITY_SCHEMA = {
     "kind": Field(choice("none", "seed", "artificial", "morris"),
-                  doc="seed eqs. 15-16, Monaghan 1992 artificial, or Morris et al. 1997 laminar"),
+                  doc="seed: Müller et al. 2003 viscosity-kernel Laplacian; Monaghan 1992 artificial; "
+                      "Morris et al. 1997 laminar"),
     "nu": Field(number(0), None, "kinematic viscosity, m^2/s (seed, morris)"),
     "alpha": Field(number(0), None, "artificial-viscosity coefficient (artificial)"),
 }
 BOUNDARY_SCHEMA = {
     "kind": Field(choice("penalty", "wall_particles"),
-                  doc="penalty: seed eq. 17 on the wall SDF (free slip, no wall density); "
+                  doc="penalty: a spring force k_s (r_i - phi) grad(phi) on the wall SDF (free slip, no wall density); "
                       "wall_particles: fixed layers, Adami et al. 2012 (no-slip)"),
     "stiffness": Field(positive(), None, "k_s per unit mass, 1/s^2 (penalty; default (c0/dx)^2)"),
     "slip": Field(choice("no_slip", "free_slip"), "no_slip",
@@ -181,7 +182,7 @@ COMMON_SCHEMA: dict[str, Any] = {
         "viscosity": VISCOSITY_SCHEMA,
         "boundary": BOUNDARY_SCHEMA,
         "pressure_gradient": Field(choice("symmetric", "seed"), "symmetric",
-                                   "symmetric (Monaghan 1992) or the seed's literal eqs. 13-14"),
+                                   "symmetric (Monaghan 1992) or seed: the one-sided -(1/rho_i) sum_j V_j p_j grad W_ij"),
         "kernels": KERNELS_SCHEMA,
     },
     "time": {

@@ -1,8 +1,9 @@
 """SPH smoothing kernels: one definition for the Python API and the compiled solver loops.
 
-Convention: ``h`` is the **support radius** for every kernel (W = 0 for r >= h), the seed
-note's R. Constants are derived for that convention (q = r/h) and checked by quadrature in
-the tests; the reference-dossier section 4 lists them per code.
+Convention: ``h`` is the **support radius** for every kernel (W = 0 for r >= h), as in
+Müller, Charypar & Gross (2003). Constants are derived for that convention (q = r/h) and
+checked by quadrature in the tests (codes that write kernels on the smoothing length
+h_s = h/2 or h/3 carry other constants for the same functions).
 
 Every kernel provides its value ``w``, radial derivative ``dw_dr`` (the gradient is
 ``dw_dr(r) * x/r``) and Laplacian ``laplacian``. The Laplacian is the exact radial Laplacian
@@ -25,9 +26,9 @@ _NAMES = {"poly6": POLY6, "spiky": SPIKY, "viscosity": VISCOSITY, "cubic": CUBIC
           "wendland_c2": WENDLAND_C2}
 
 PI = math.pi
-# The 2D viscosity-kernel "Laplacian" used by codes (dossier 4, item 1) is 40/(pi h^5)(h-r),
+# The 2D viscosity-kernel "Laplacian" used by codes is 40/(pi h^5)(h-r),
 # not the Laplacian of the 2D-normalised kernel (that one is singular, ~1/r^3). It is the 2D
-# analogue of the seed's 3D form 45/(pi h^6)(h-r): both are the positive linear operator with
+# analogue of the 3D form 45/(pi h^6)(h-r) of Müller et al. 2003: both are the positive linear operator with
 # second moment  int r^2 lap(r) dV = 2d, i.e. exact for quadratic fields. We use it in 2D and
 # say so; the exact 2D Laplacian is in ``viscosity_laplacian_exact_2d``.
 _VISC_LAP2 = 40.0 / PI
@@ -52,11 +53,11 @@ def kernel_w(kid, dim, r, h):
         k = 4.0 / (PI * _p(h, 8)) if dim == 2 else 315.0 / (64.0 * PI * _p(h, 9))
         d = h * h - r * r
         return k * d * d * d
-    if kid == SPIKY:  # seed eq. 6; 3D constant seed, 2D derived (dossier 4)
+    if kid == SPIKY:  # Müller et al. 2003 (3D constant 15/(pi h^6)); the 2D constant is derived
         k = 10.0 / (PI * _p(h, 5)) if dim == 2 else 15.0 / (PI * _p(h, 6))
         d = h - r
         return k * d * d * d
-    if kid == VISCOSITY:  # seed eq. 8; 3D constant seed, 2D derived (dossier 4)
+    if kid == VISCOSITY:  # Müller et al. 2003 (3D constant 15/(2 pi h^3)); the 2D constant is derived
         if r == 0.0:
             return math.inf
         k = 10.0 / (3.0 * PI * h * h) if dim == 2 else 15.0 / (2.0 * PI * _p(h, 3))
@@ -81,7 +82,7 @@ def kernel_dw(kid, dim, r, h):
         k = 4.0 / (PI * _p(h, 8)) if dim == 2 else 315.0 / (64.0 * PI * _p(h, 9))
         d = h * h - r * r
         return -6.0 * k * r * d * d
-    if kid == SPIKY:  # seed eq. 7
+    if kid == SPIKY:  # Müller et al. 2003: grad W = -x 45/(pi h^6 r) (h - r)^2 in 3D
         k = 10.0 / (PI * _p(h, 5)) if dim == 2 else 15.0 / (PI * _p(h, 6))
         d = h - r
         return -3.0 * k * d * d
@@ -115,7 +116,7 @@ def kernel_lap(kid, dim, r, h):
         if r == 0.0:
             return -math.inf
         return 6.0 * k * d - 3.0 * k * (dim - 1) * d * d / r
-    if kid == VISCOSITY:  # seed eq. 9 in 3D (exact); 2D: see _VISC_LAP2
+    if kid == VISCOSITY:  # Müller et al. 2003: 45/(pi h^6)(h - r) in 3D (exact); 2D: see _VISC_LAP2
         if dim == 2:
             return _VISC_LAP2 / _p(h, 5) * (h - r)
         return 45.0 / (PI * _p(h, 6)) * (h - r)
@@ -129,7 +130,7 @@ def kernel_lap(kid, dim, r, h):
 
 
 def viscosity_laplacian_exact_2d(r, h):
-    """Exact Laplacian of the 2D viscosity kernel (dossier 4, item 1): (5/(3 pi h^5))(h^4/r^3 + 8h - 9r)."""
+    """Exact Laplacian of the 2D-normalised viscosity kernel: (5/(3 pi h^5))(h^4/r^3 + 8h - 9r)."""
     r = np.asarray(r, dtype=float)
     with np.errstate(divide="ignore"):
         out = 5.0 / (3.0 * PI * _p(h, 5)) * (h**4 / (r * r * r) + 8.0 * h - 9.0 * r)

@@ -16,7 +16,7 @@ from .sdf import BoxContainer
 
 @dataclass(frozen=True)
 class EOS:
-    kind: str  # "tait" (seed eq. 11) or "linear" (seed eq. 12)
+    kind: str  # "tait" (Monaghan 1994) or "linear" (Müller et al. 2003)
     rho0: float
     sound_speed: float
     exponent: float = 7.0
@@ -32,7 +32,7 @@ class Viscosity:
 
 @dataclass(frozen=True)
 class Boundary:
-    kind: str  # "penalty" (seed eq. 17) or "wall_particles" (Adami et al. 2012)
+    kind: str  # "penalty" (a spring force on the wall SDF) or "wall_particles" (Adami et al. 2012)
     stiffness: float | None = None
     slip: str = "no_slip"  # wall_particles: "no_slip" or "free_slip"
 

@@ -1,8 +1,8 @@
 """Walls as signed distance fields (SDF).
 
-Sign convention (seed eq. 17): phi > 0 in the fluid region, phi < 0 inside the solid, and
-grad(phi) points from the solid into the fluid; ``-grad(phi)`` is the seed's "direction from
-the exterior to the interior of the object". Only a box container exists so far; its
+Sign convention: phi > 0 in the fluid region, phi < 0 inside the solid, and grad(phi)
+points from the solid into the fluid, so a wall penalty force k_s (r_i - phi) grad(phi)
+pushes a particle that comes closer than r_i back into the fluid. Only a box container exists so far; its
 periodic axes have no walls.
 """
 

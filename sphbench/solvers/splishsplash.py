@@ -2,7 +2,7 @@
 extra ``pip install -e '.[splishsplash]'``, registered through our own ``sphbench.solvers``
 entry point as a third party would.
 
-Scene mapping (``shared/peers/splishsplash.md`` has the field notes this follows):
+Scene mapping (measured choices; where they differ from common practice, the numbers say why):
 - tank: the shipped ``models/UnitBox.obj`` scaled to the container plus WALL_GAP r on every
   side (r = dx/2), ``isWall``, inverted, with Akinci 2012 boundary particles
   (``boundaryHandlingMethod`` 0; the default volume maps made fluid next to walls ~2x

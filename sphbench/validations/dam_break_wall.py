@@ -3,7 +3,8 @@
 Geometry of Colagrossi & Landrini (2003) / Buchner: a column ``geometry.column = [2H, H]``
 at the left end of a closed tank ``geometry.tank = [5.366H, 3H]``; ``particles_across``
 counts particles over the column height H. Nondimensional: T = t sqrt(g / H) and
-p* = p / (rho0 g H) (dossier 1c: sqrt(g/H), not the sqrt(2g/H) of one docstring).
+p* = p / (rho0 g H) (sqrt(g/H), as in PySPH's plot script and the impact time, not the
+sqrt(2g/H) its docstring states).
 
 Sensor: the point on the far wall (x = tank length) at height ``geometry.sensor_height``
 (0.2H by default, as PySPH and SPHinXsys place it), centred in z in 3D. Its pressure is

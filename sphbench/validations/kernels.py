@@ -8,8 +8,10 @@ jittered by +-``jitter`` dx (fixed seed), with particle volume V = dx^d:
 - ``shepard_interior``: |sum_j V W_ij - 1| at an interior particle (self term included);
   ``shepard_surface``: the same at a particle on a flat free surface (half lattice y <= 0);
 - ``gradient_sum``: |sum_j V grad W_ij| h at an interior particle (0 by symmetry on a lattice);
-- ``gradient_linear_error``: |grad f - a| / |a| for f = a.x by the seed's estimate, eq. 4;
-- ``laplacian_error_seed``: |lap f - 2d| / 2d for f = |x|^2 by the seed's estimate, eq. 5
+- ``gradient_linear_error``: |grad f - a| / |a| for f = a.x by the plain SPH estimate
+  sum_j V_j f_j grad W_ij;
+- ``laplacian_error_seed``: |lap f - 2d| / 2d for f = |x|^2 by the plain estimate
+  sum_j V_j f_j lap W_ij (the form Müller et al. 2003 use for viscosity)
   (the self term f_i lap W(0) is left out: f_i ~ 0 there and several kernels' Laplacians are
   singular at r = 0); ``laplacian_error_brookshaw``: the same with Brookshaw (1985) / Morris
   et al. (1997): sum_j 2 V (f_i - f_j)(x_ij . grad W_ij)/(r_ij^2 + 0.01 h^2).
@@ -127,10 +129,10 @@ def measure(kernel, ratio: float, jitter: float, seed: int) -> dict[str, dict[st
             vals["gradient_sum"] = float(np.linalg.norm(V * gradw.sum(axis=0)) * h)
             a = np.arange(1, d + 1, dtype=float)
             f_lin = x @ a
-            grad = V * (f_lin[:, None] * gradw).sum(axis=0)                         # seed eq. 4
+            grad = V * (f_lin[:, None] * gradw).sum(axis=0)                         # sum_j V f_j grad W_ij
             vals["gradient_linear_error"] = float(np.linalg.norm(grad - a) / np.linalg.norm(a))
             f_sq = np.sum(x**2, axis=1)
-            lap = V * np.sum(f_sq[others] * kernel.laplacian(r[others], h))       # seed eq. 5
+            lap = V * np.sum(f_sq[others] * kernel.laplacian(r[others], h))       # sum_j V f_j lap W_ij
             vals["laplacian_error_seed"] = float(abs(lap - 2 * d) / (2 * d))
             xdotg = np.sum(xij * gradw, axis=1)
             brook = np.sum(2 * V * (f_sq[i] - f_sq) * xdotg / (r**2 + 0.01 * h * h))  # Morris et al. 1997

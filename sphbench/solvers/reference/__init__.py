@@ -1,4 +1,4 @@
-"""The built-in reference solver (seed note WCSPH, compiled with numba)."""
+"""The built-in reference solver (weakly compressible SPH after Müller, Charypar & Gross 2003, compiled with numba)."""
 
 from .solver import ReferenceSolver
 

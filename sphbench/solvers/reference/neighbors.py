@@ -1,4 +1,4 @@
-"""Neighbour search by spatial hashing (seed note, section 3).
+"""Neighbour search by spatial hashing.
 
 Space is cut into cells whose edge is at least the search radius (``grid``), so every pair
 closer than it lies in adjacent cells; each cell's integer coordinates are hashed into a

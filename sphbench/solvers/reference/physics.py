@@ -1,21 +1,22 @@
-"""Compiled loops of the reference solver: the seed note's weakly compressible SPH.
+"""Compiled loops of the reference solver: weakly compressible SPH with the kernels, pressure
+force and viscosity force of Müller, Charypar & Gross (2003), and the variants cases select.
 
-All forces are computed per unit mass (accelerations), which is how the seed note's
-dimensional question about k_s (after eq. 17) is resolved: dividing every force of
-section 2 by the particle mass makes every term an acceleration, and k_s becomes a stiffness
-per unit mass, dimension T^-2 (1/s^2).
+All forces are computed per unit mass (accelerations). A wall penalty force written as
+F = k_s (r_i - phi) grad(phi) beside forces per unit volume (rho g) would leave k_s with an
+inconsistent dimension; dividing every force by the particle mass makes every term an
+acceleration, and k_s becomes a stiffness per unit mass, dimension T^-2 (1/s^2).
 
 The viscous term is +mu lap(u) in the momentum equation, with u the velocity relative to
-particle i (seed eq. 16 says "u is the relative velocity"): it damps velocity differences.
-The seed's eq. 15 sign (-mu lap u) would amplify them; the test
-``test_seed_viscosity_damps_relative_motion`` pins the sign we chose.
+particle i: it damps velocity differences (Müller et al. 2003). A form written
+-mu lap(u) would amplify them; the test ``test_seed_viscosity_damps_relative_motion`` pins
+the sign we chose.
 
 Wall particles (boundary kind ``wall_particles``) follow Adami, Hu & Adams (2012): fixed
 particles that take part in the density sum, whose pressure is extrapolated from the fluid
 (their eq. 27, static wall) and whose velocity in viscous terms is the mirrored fluid
 velocity (their eqs. 22-23), which gives no-slip. ``slip`` chooses, for every viscosity
 kind: ``no_slip`` uses that mirrored velocity in all viscous terms; ``free_slip`` drops the
-physical viscosity (seed, Morris) at walls and lets the artificial viscosity see only the
+physical viscosity (the Müller-kernel "seed" kind, Morris) at walls and lets the artificial viscosity see only the
 particle's approach along the normal of the wall the neighbour belongs to (from the SDF at
 the wall particle), against a static wall.
 Free slip is the right model where the real boundary layer is far thinner than a particle
@@ -24,7 +25,7 @@ numerical stabiliser, alpha h c0 / 8 ~ 1e-2 m^2/s, 1e4 x water) must not become 
 friction: through the no-slip mirror it slowed the Buchner dam-break front by 35 % at 30
 particles across H. A fluid at rest needs the no-slip damping: with free slip the resting
 column of the hydrostatic case is unstable along its walls (pressure error 0.30). The
-penalty force (seed eq. 17) cannot give no-slip: it only pushes along the wall normal.
+penalty force cannot give no-slip: it only pushes along the wall normal.
 
 The state arrays (fluid and wall particles together) are kept in neighbour-search (bucket)
 order; ``ids`` maps back to the scene's order (fluid first, then walls).
@@ -59,7 +60,7 @@ OK, NONFINITE = 0, 1
 
 @njit(cache=True, parallel=True)
 def density_pass(x, wall, nbr, count, period, fp, ip, rho):
-    """Density by summation, seed eq. 2: rho_i = sum_j m_j W_ij (self term included; wall
+    """Density by summation (Monaghan 1992): rho_i = sum_j m_j W_ij (self term included; wall
     particles count as neighbours, their own density comes from ``wall_pass``)."""
     n, dim = x.shape
     h, m, kid = fp[H], fp[MASS], ip[K_DENS]
@@ -80,8 +81,9 @@ def density_pass(x, wall, nbr, count, period, fp, ip, rho):
 
 @njit(cache=True, parallel=True)
 def eos_pass(rho, fp, ip, p):
-    """Pressure from density: Tait-like seed eq. 11 with k = rho0 c0^2 / gamma (Batchelor 1967;
-    dossier section 2), or linear seed eq. 12 with k = c0^2."""
+    """Pressure from density: Tait p = k ((rho/rho0)^gamma - 1) with k = rho0 c0^2 / gamma
+    (Monaghan 1994, after Batchelor 1967), or linear p = k (rho - rho0) with k = c0^2
+    (Müller et al. 2003)."""
     rho0, c0, gamma = fp[RHO0], fp[C0], fp[GAMMA]
     for i in prange(rho.size):
         if ip[EOS_KIND] == EOS_TAIT:
@@ -130,9 +132,9 @@ def wall_pass(t, x, v, wall, rho, p, nbr, count, period, fp, ip, gravity, vb):
         if ip[CLAMP] and pw < 0.0:
             pw = 0.0
         p[i] = pw
-        if ip[EOS_KIND] == EOS_TAIT:  # inverse of seed eq. 11
+        if ip[EOS_KIND] == EOS_TAIT:  # inverse of the Tait EOS
             rho[i] = rho0 * (pw * gamma / (rho0 * c0 * c0) + 1.0) ** (1.0 / gamma)
-        else:  # inverse of seed eq. 12
+        else:  # inverse of the linear EOS
             rho[i] = rho0 + pw / (c0 * c0)
         inv = 1.0 / sw if sw > 0.0 else 0.0
         vb[i, 0] = -v0 * inv
@@ -146,10 +148,10 @@ gravity_factor = njit(cache=True)(scene.gravity_factor)  # one definition, share
 
 @njit(cache=True, parallel=True)
 def force_pass(t, x, v, vb, wall, rho, p, nbr, count, period, fp, ip, gravity, body, lo, hi, walled, a):
-    """Acceleration of every particle: gravity (seed eq. 10) and a constant body force,
-    pressure (eqs. 13-14, or the symmetric form of Monaghan 1992), viscosity (seed eqs. 15-16
-    with the viscosity-kernel Laplacian eq. 9, Monaghan 1992 artificial viscosity, or
-    Morris et al. 1997 eq. 8) and the wall penalty (eq. 17)."""
+    """Acceleration of every particle: gravity and a constant body force, pressure (the
+    one-sided form -(1/rho_i) sum_j V_j p_j grad W_ij, or the symmetric form of Monaghan 1992),
+    viscosity (Müller et al. 2003 with the viscosity-kernel Laplacian, Monaghan 1992
+    artificial viscosity, or Morris et al. 1997 eq. 8) and the wall penalty."""
     n, dim = x.shape
     h, m, c0, nu, alpha = fp[H], fp[MASS], fp[C0], fp[NU], fp[ALPHA]
     kp, kv = ip[K_PRES], ip[K_VISC]
@@ -192,7 +194,7 @@ def force_pass(t, x, v, vb, wall, rho, p, nbr, count, period, fp, ip, gravity, b
             dw_r = kernel_dw(kp, dim, r, h) / r  # grad W_ij = dw_r * x_ij
             if ip[PGRAD] == PGRAD_SYMMETRIC:  # Monaghan 1992 (ARA&A 30:543), momentum-conserving
                 coef = -m * (pi_r2 + p[j] / (rho[j] * rho[j]))
-            else:  # seed eqs. 13-14: a_i = -(1/rho_i) sum_j (m_j/rho_j) p_j grad W_ij
+            else:  # one-sided: a_i = -(1/rho_i) sum_j (m_j/rho_j) p_j grad W_ij
                 coef = -m * p[j] / (rho[j] * rho[i])
             visc = ip[VISC_KIND]
             vdotx = v0 * x0 + v1 * x1 + v2 * x2
@@ -214,13 +216,13 @@ def force_pass(t, x, v, vb, wall, rho, p, nbr, count, period, fp, ip, gravity, b
             a0 += coef * x0
             a1 += coef * x1
             a2 += coef * x2
-            if visc == VISC_SEED:  # seed eqs. 15-16: nu sum_j (m_j/rho_j)(v_j - v_i) lap W_ij
+            if visc == VISC_SEED:  # Müller et al. 2003: nu sum_j (m_j/rho_j)(v_j - v_i) lap W_ij
                 lap = nu * m / rho[j] * kernel_lap(kv, dim, r, h)
                 a0 -= lap * v0
                 a1 -= lap * v1
                 a2 -= lap * v2
         phi, w_axis, sign = box_container_sdf(x[i], lo, hi, walled)
-        if ip[PENALTY] and phi < fp[RP]:  # seed eq. 17 per unit mass: k_s (r_i - phi) grad(phi)
+        if ip[PENALTY] and phi < fp[RP]:  # wall penalty per unit mass: k_s (r_i - phi) grad(phi)
             pen = fp[KS] * (fp[RP] - phi) * sign
             if w_axis == 0:
                 a0 += pen
@@ -262,7 +264,7 @@ def _max_norm(u):
 @njit(cache=True)
 def time_step(vmax, amax, fp, ip):
     """dt = min of the acoustic CFL dx/(c0 + |v|max), force sqrt(dx/|a|max) and viscous
-    dx^2/(2 nu) limits, all times cfl (Monaghan 1992; Morris et al. 1997; dossier section 2)."""
+    dx^2/(2 nu) limits, all times cfl (Monaghan 1992; Morris et al. 1997)."""
     dx, cfl = fp[DX], fp[CFL]
     dt = cfl * dx / (fp[C0] + vmax)
     lim = LIM_ACOUSTIC

@@ -39,7 +39,7 @@ def rest_mass(kernel: str, dim: int, dx: float, h: float, rho0: float) -> float:
 
 
 class ReferenceSolver:
-    """Weakly compressible SPH of the seed note (see ``physics`` for equations and choices).
+    """Weakly compressible SPH (see ``physics`` for equations, their papers and choices).
 
     It takes no options (``[solver]`` must be empty).
     """
@@ -77,7 +77,7 @@ class ReferenceSolver:
         fp[ph.H], fp[ph.DX] = scene.support_radius, scene.spacing
         fp[ph.MASS] = rest_mass(p.kernels["density"], d, scene.spacing, scene.support_radius, eos.rho0)
         fp[ph.RHO0], fp[ph.C0], fp[ph.GAMMA] = eos.rho0, eos.sound_speed, eos.exponent
-        fp[ph.RP] = 0.5 * scene.spacing  # particle radius r_i of seed eq. 17
+        fp[ph.RP] = 0.5 * scene.spacing  # particle radius r_i of the wall penalty force
         # default k_s: a wall as stiff as the fluid, a ~ c0^2 * depth / dx^2 (module doc of physics)
         fp[ph.KS] = p.boundary.stiffness or (eos.sound_speed / scene.spacing) ** 2
         fp[ph.RAMP], fp[ph.CFL] = p.gravity_ramp, scene.cfl
