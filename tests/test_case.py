@@ -1,5 +1,6 @@
 """Case files: every key validated; bad input is a one-line error naming file and key, exit 2."""
 
+import os
 import textwrap
 
 import pytest
@@ -109,3 +110,25 @@ def test_bad_in_3d_settings_are_one_line_errors(tmp_path, text, key, words):
         case_mod.load(path, ["dimension=3"])
     msg = str(e.value)
     assert msg.startswith(f"{path}: {key}: ") and words in msg and "\n" not in msg
+
+
+def test_case_folders_from_the_environment_and_duplicates(tmp_path, monkeypatch):
+    a, b = tmp_path / "a", tmp_path / "b"
+    a.mkdir(), b.mkdir()
+    (a / "column_a.toml").write_text(GOOD)
+    (b / "column_b.toml").write_text(GOOD)
+    monkeypatch.setenv("SPHBENCH_CASES", f"{a}{os.pathsep}{b}")
+    found = case_mod.catalog()
+    assert found["column_a"] == a / "column_a.toml" and found["column_b"] == b / "column_b.toml"
+    assert case_mod.source(found["column_a"]) == str(a) and case_mod.source(found["hydrostatic"]) == "standard"
+    assert case_mod.load("column_b").name == "column_b"
+    (b / "column_a.toml").write_text(GOOD)
+    with pytest.raises(CaseError, match="two cases are named 'column_a'") as e:
+        case_mod.load("hydrostatic")
+    assert str(a / "column_a.toml") in str(e.value) and str(b / "column_a.toml") in str(e.value)
+
+
+def test_an_unknown_reference_option_is_one_line_exit_2(tmp_path, capsys):
+    assert cli.main(["run", "hydrostatic", "--quiet", "--out", str(tmp_path), "--set", "solver.no_such_option=1"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "has no option 'no_such_option'" in err
