@@ -359,6 +359,11 @@ def add_case_folders(folders) -> None:
             _FOLDERS.append(f)
 
 
+def added_folders() -> tuple[str, ...]:
+    """The ``--cases`` folders of this process (to hand to worker processes)."""
+    return tuple(str(f.resolve()) for f in _FOLDERS)
+
+
 def case_dirs() -> list[Path]:
     """Where cases are found, in order: ``--cases`` folders, ``$SPHBENCH_CASES`` (a path
     list), the standard cases shipped in the package, then those of kind plugins."""

@@ -7,6 +7,7 @@ is breached; 2 bad input (case file, override, solver) or the run failed or went
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import re
 import sys
 from pathlib import Path
@@ -20,6 +21,29 @@ from .solvers import SolverError
 from .kinds import get as get_kind
 
 EXIT_OK, EXIT_GATE, EXIT_ERROR = 0, 1, 2
+
+
+def _dask_options(verb) -> None:
+    verb.add_argument("--workers", type=int, metavar="N",
+                      help="run on a Dask LocalCluster of N worker processes on this machine")
+    verb.add_argument("--scheduler", metavar="ADDRESS", help="run on a running Dask scheduler (tcp://host:port)")
+    verb.add_argument("--threads", type=int, metavar="N",
+                      help="compute threads per run (default: every core serially; cores / N with --workers; "
+                           "1 with --scheduler)")
+
+
+def _executor(args) -> dict:
+    """The executor options of a verb: serial, a LocalCluster or a scheduler."""
+    from .executor import default_threads
+
+    if args.workers is not None and args.scheduler is not None:
+        raise CaseError("give --workers or --scheduler, not both")
+    if args.workers is not None and args.workers < 1:
+        raise CaseError(f"--workers must be at least 1, got {args.workers}")
+    if args.threads is not None and args.threads < 1:
+        raise CaseError(f"--threads must be at least 1, got {args.threads}")
+    threads = args.threads or (default_threads(args.workers) if args.workers else (1 if args.scheduler else None))
+    return {"workers": args.workers, "scheduler": args.scheduler, "threads": threads}
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -60,6 +84,7 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--force", action="store_true", help="rerun even where an identical run exists")
     sw.add_argument("--quiet", action="store_true")
     sw.add_argument("--json", action="store_true", help="print one JSON summary instead of tables")
+    _dask_options(sw)
     gt = sub.add_parser("gate", help="run cases (or read results) and judge their gates, for CI",
                         description="Run the named cases (default: every case tagged 'ci') and evaluate their "
                                     "gates, or with --from judge results already on disk. Exit status: 0 every "
@@ -78,6 +103,7 @@ def _parser() -> argparse.ArgumentParser:
                     help="let --set gates.… change bounds (marked 'overridden' in the table, results and JUnit)")
     gt.add_argument("--quiet", action="store_true")
     gt.add_argument("--json", action="store_true", help="print one JSON summary instead of gate lines")
+    _dask_options(gt)
     st = sub.add_parser("stability", help="stable / unstable / failed over a grid of one or two varied keys",
                         description="Run CASE over the grid of one or two --vary KEY=V1,V2,... (reusing stored "
                                     "runs), print the map (stable with its error, unstable with the time, failed) "
@@ -90,6 +116,7 @@ def _parser() -> argparse.ArgumentParser:
     st.add_argument("--out", type=Path, default=Path("reports"))
     st.add_argument("--max-wall", type=float, default=300.0, metavar="S", help="budget per run (default 300 s)")
     st.add_argument("--quiet", action="store_true")
+    _dask_options(st)
     cs = sub.add_parser("check-solver", help="drive a solver through the contract on a tiny scene, report violations",
                         description="Run solver NAME on a tiny resting column and check every rule of the solver "
                                     "contract (frame shapes, dtypes, times, particle order, units, stats), one line "
@@ -124,7 +151,7 @@ def _stability(args, console: Console) -> int:
     if any("," in o.partition("=")[2] and "[" not in o for o in args.overrides):
         raise CaseError("stability --set takes one value; list values with --vary")
     ds = stability_map(args.case, args.vary, args.solver, args.out, console, not args.quiet,
-                       fixed=args.overrides, max_wall=args.max_wall)
+                       fixed=args.overrides, max_wall=args.max_wall, **_executor(args))
     corner, cols, rows = grid(ds)
     table = Table(corner, *cols, title=f"stability of {args.case} on {args.solver} (stable: {ds.attrs['error_metric']})")
     style = {"stable": "green", "unstable": "red", "failed": "yellow"}
@@ -166,8 +193,7 @@ def _gate_overrides(args, names: list[str]) -> list[str]:
 
 
 def _gate(args, console: Console) -> int:
-    from . import ci, store
-    from .runner import run_or_reuse
+    from . import ci, executor, store
 
     ci.check_names(args.cases)
     if args.from_dir is not None:
@@ -179,22 +205,32 @@ def _gate(args, console: Console) -> int:
     else:
         names = ci.select_cases(args.cases, args.tag)
         gate_keys = _gate_overrides(args, names)
-        verdicts = []
+        cases, tasks = [], []
+        out = str(store.prepare(args.out).resolve())
         for name in names:
             keys = [o.partition("=")[0].strip() for o in args.overrides]
             skipped = [k for k in keys if not case_mod.accepts(name, k)]
-            if skipped:
+            if skipped and not args.json:
                 console.print(f"{name}: --set {', '.join(skipped)} does not apply to this kind, ignored", markup=False)
-            case = case_mod.load(name, [o for o, k in zip(args.overrides, keys) if k not in skipped])
-            outcome = run_or_reuse(case, args.solver, args.out, args.force, console=console,
-                                   progress=not (args.quiet or args.json))
-            if args.json:
-                pass
-            elif outcome.reused:
-                console.print(f"{name}: reused {outcome.run_dir} (same run key; --force reruns)", markup=False)
-            elif not outcome.completed:
-                console.print(f"{name}: {outcome.status}", markup=False)
-            verdicts.append(ci.verdict(store.read(outcome.run_dir), case, args.baseline))
+            kept = tuple(case_mod.parse_override(o) for o, k in zip(args.overrides, keys) if k not in skipped)
+            cases.append(case_mod.load(name, list(kept)))  # validated before anything runs
+            tasks.append(executor.Task(name, kept, args.solver, out, args.force, (), None, case_mod.added_folders()))
+        options = _executor(args)
+        tasks = [dataclasses.replace(t, threads=options["threads"]) for t in tasks]
+        verdicts = []
+        for case, done in zip(cases, executor.execute(tasks, options["workers"], options["scheduler"], console,
+                                                      not (args.quiet or args.json))):
+            if done.run_dir is None:
+                verdicts.append(ci.CaseVerdict(case.name, args.solver, done.status, Path(out)))
+                continue
+            if not args.json:
+                if done.reused:
+                    console.print(f"{case.name}: reused {done.run_dir} (same run key; --force reruns)", markup=False)
+                elif done.status != "completed":
+                    console.print(f"{case.name}: {done.status}", markup=False)
+            v = ci.verdict(store.read(done.run_dir), case, args.baseline)
+            v.notes += done.notes
+            verdicts.append(v)
     code = ci.exit_status(verdicts)
     if args.junit:
         ci.junit(verdicts, args.junit)
@@ -229,7 +265,8 @@ def _sweep(args, console: Console) -> int:
 
     if not args.sets:
         raise CaseError("sweep needs at least one --set KEY=V1,V2,...")
-    runs = run_sweep(args.case, args.sets, args.solver, args.out, args.force, console, not (args.quiet or args.json))
+    runs = run_sweep(args.case, args.sets, args.solver, args.out, args.force, console, not (args.quiet or args.json),
+                     **_executor(args))
     code = EXIT_OK if all(r.status == "completed" for r in runs) else EXIT_ERROR
     if args.json:
         _print_json(console, {
@@ -257,6 +294,9 @@ def _sweep(args, console: Console) -> int:
         cost.add_row(", ".join(f"{k.split('.')[-1]}={v}" for k, v in r.overrides.items()), f"{r.spacing:.3g}",
                      f"{r.wall_time_s:.1f}", "reused" if r.reused else (r.status if r.status != "completed" else "ran"))
     console.print(cost)
+    for r in runs:
+        for note in r.notes:
+            console.print(f"{', '.join(f'{k}={v}' for k, v in r.overrides.items())}: {note}", markup=False)
     return code
 
 
@@ -414,6 +454,7 @@ def _run(args, console: Console) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from .executor import ExecutorError
     from .runner import Interrupted, raise_on_sigterm
     from .store import StoreError
 
@@ -443,7 +484,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.verb == "check-solver":
             return _check_solver(args, console)
         return _run(args, console)
-    except (CaseError, SolverError, StoreError) as e:
+    except (CaseError, SolverError, StoreError, ExecutorError) as e:
         return fail(str(e))
     except OSError as e:  # a folder or file that cannot be read or written
         where = f"{e.filename}: " if e.filename else ""

@@ -38,13 +38,14 @@ def error_metric(name: str) -> str:
 
 
 def stability_map(name: str, varies: list[str], solver: str = "reference", out: Path = Path("reports"),
-                  console=None, progress: bool = True, fixed: list[str] = (), **budget) -> xr.Dataset:
-    """``fixed``: single-valued ``KEY=VALUE`` overrides applied to every cell."""
+                  console=None, progress: bool = True, fixed: list[str] = (), **options) -> xr.Dataset:
+    """``fixed``: single-valued ``KEY=VALUE`` overrides applied to every cell; ``options``
+    (budgets, workers, scheduler, threads) go to ``run_sweep``."""
     if not 1 <= len(varies) <= 2:
         raise case_mod.CaseError("stability needs one or two --vary KEY=V1,V2,...")
     axes = [split_values(v) for v in varies]
     # fixed overrides are one-valued axes after the varied ones: the product order is unchanged
-    runs = run_sweep(name, [*varies, *fixed], solver, out, console=console, progress=progress, **budget)
+    runs = run_sweep(name, [*varies, *fixed], solver, out, console=console, progress=progress, **options)
     metric = error_metric(name)
     shape = tuple(len(vals) for _, vals in axes)
     status = np.empty(shape, dtype=object)

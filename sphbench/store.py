@@ -201,6 +201,13 @@ def find(out: Path, case: str, solver: str, key: str, statuses=REUSABLE) -> Stor
     return None
 
 
+def attempts(run_dir: Path) -> list[StoredRun]:
+    """The other folders of the same case, solver and run key as ``run_dir``."""
+    me = read(run_dir)
+    return [r for r in (read(d) for d in sorted(Path(run_dir).parent.glob(f"*-{me.run_key[:12]}*/")) if d != Path(run_dir))
+            if r.run_key == me.run_key]
+
+
 def newest(candidates, where=lambda run: True) -> StoredRun | None:
     """The newest of ``candidates`` (as ``runs`` orders them) that satisfies ``where``."""
     return next((r for r in reversed(list(candidates)) if where(r)), None)

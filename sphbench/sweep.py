@@ -3,6 +3,7 @@ then every metric against particle spacing with the fitted order of convergence.
 
 A run already in the results folder with the same run key (``sphbench.store``) and a
 deterministic verdict (completed or unstable) is reused instead of rerun (``force`` reruns).
+The runs go one after another, or on Dask (``sphbench.executor``).
 """
 
 from __future__ import annotations
@@ -13,9 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import case as case_mod, store
+from . import case as case_mod, executor, store
 from .case import CaseError, parse_override
-from .runner import run_or_reuse
 
 SPACING_KEY = "resolution.particles_across"
 
@@ -52,27 +52,34 @@ class SweepRun:
     metrics: dict[str, float]
     wall_time_s: float
     reused: bool
-    path: Path
+    path: Path | None
+    notes: tuple = ()  # e.g. rerun after a worker died
 
 
-def _from_run(run: store.StoredRun, overrides: dict, reused: bool) -> SweepRun:
+def _from_done(done: executor.Done, overrides: dict) -> SweepRun:
+    if done.run_dir is None:  # the task itself failed on Dask
+        return SweepRun(overrides, np.nan, done.status, {}, np.nan, False, None, tuple(done.notes))
+    run = store.read(done.run_dir)
     ds = run.open()
     metrics = {k: float(v.item()) for k, v in ds.data_vars.items() if v.attrs.get("role") == "metric"}
     return SweepRun(overrides, float(ds.attrs.get("spacing_m", np.nan)), ds.attrs["status"], metrics,
-                    float(ds.attrs["wall_time_s"]), reused, run.results)
+                    float(ds.attrs["wall_time_s"]), done.reused, run.results, tuple(done.notes))
 
 
 def run_sweep(name: str, sets: list[str], solver: str = "reference", out: Path = Path("reports"),
-              force: bool = False, console=None, progress: bool = True, **budget) -> list[SweepRun]:
-    """Run (or reuse, by run key) every combination; ``budget`` is passed to ``run_case``."""
+              force: bool = False, console=None, progress: bool = True, workers: int | None = None,
+              scheduler: str | None = None, threads: int | None = None, **budget) -> list[SweepRun]:
+    """Run (or reuse, by run key) every combination, serially or on Dask (``executor``);
+    ``budget`` is passed to ``run_case``. Every case is loaded (validated) before any runs."""
     axes = [split_values(s) for s in sets]
-    runs = []
-    for combo in itertools.product(*[vals for _, vals in axes]):
-        overrides = {k: v for (k, _), v in zip(axes, combo)}
-        case = case_mod.load(name, overrides)
-        outcome = run_or_reuse(case, solver, out, force, console=console, progress=progress, **budget)
-        runs.append(_from_run(store.read(outcome.run_dir), overrides, outcome.reused))
-    return runs
+    combos = [{k: v for (k, _), v in zip(axes, combo)} for combo in itertools.product(*[vals for _, vals in axes])]
+    for overrides in combos:
+        case_mod.load(name, overrides)
+    out = store.prepare(out).resolve()  # workers may run elsewhere: an absolute, shared folder
+    tasks = [executor.Task(name, tuple(o.items()), solver, str(out), force, tuple(budget.items()), threads,
+                           case_mod.added_folders()) for o in combos]
+    done = executor.execute(tasks, workers, scheduler, console, progress)
+    return [_from_done(d, o) for d, o in zip(done, combos)]
 
 
 def fitted_order(spacing, error) -> float:
