@@ -14,7 +14,6 @@ import os
 import platform
 import socket
 import subprocess
-import tempfile
 import time
 from functools import lru_cache
 from pathlib import Path
@@ -27,6 +26,7 @@ from . import __version__
 from .case import Case
 from .gates import GateResult
 from .identity import PACKAGE
+from .store import atomic_path
 
 
 @lru_cache(maxsize=None)
@@ -105,15 +105,7 @@ def dataset(case: Case, run: dict, status: str, evaluation, gates: list[GateResu
 
 
 def write_atomic(ds: xr.Dataset, path: Path) -> Path:
-    """Write to a temporary file in the same folder, then rename over ``path``."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".results.", suffix=".nc")
-    os.close(fd)
-    try:
+    """netCDF to a temporary file in the same folder, then renamed over ``path``."""
+    with atomic_path(path) as tmp:
         ds.to_netcdf(tmp, engine="netcdf4")
-        os.chmod(tmp, 0o644)  # mkstemp makes 0600; results are for everyone to read
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return Path(path)

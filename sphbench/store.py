@@ -25,6 +25,7 @@ import socket
 import tempfile
 import time
 import tomllib
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -71,19 +72,26 @@ def write_toml_atomic(data: dict, path: Path) -> Path:
     return write_text_atomic(tomli_w.dumps(data), path)
 
 
-def write_text_atomic(text: str, path: Path) -> Path:
-    """Write to a temporary file in the same folder, then rename over ``path``."""
+@contextmanager
+def atomic_path(path: Path):
+    """A temporary file beside ``path`` to write, renamed over ``path`` when the block ends
+    without an error (and removed when it does not): a reader never sees half a file."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    os.close(fd)
     try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
+        yield Path(tmp)
         os.chmod(tmp, 0o644)  # mkstemp makes 0600; results are for everyone to read
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
-    return path
+
+
+def write_text_atomic(text: str, path: Path) -> Path:
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
+    return Path(path)
 
 
 def new_run(out: Path, case: str, solver: str, key: str, info: dict) -> Path:
