@@ -51,16 +51,21 @@ class Misnormalized(kernels.Kernel):
         return self.factor * super().w(r, h)
 
 
-def test_a_wrong_constant_fails_the_gates():
+@pytest.mark.parametrize("wrong", ["poly6", "cubic", "wendland_c2"])
+def test_a_wrong_constant_fails_the_gates(wrong):
+    """Negative control of every kernels gate: one kernel normalised 5 % off fails the
+    integral gate and exactly its own Shepard gates."""
     c = case_mod.load("kernels")
 
     def get(name, dim):
         k = kernels.get(name, dim)
-        return Misnormalized(k.name, k.dim, k.kid) if name == "cubic" else k
+        return Misnormalized(k.name, k.dim, k.kid) if name == wrong else k
 
     ev = kcase.evaluate(c, get_kernel=get)
     failed = {g.metric for g in gates.evaluate(c["gates"], ev.metrics) if not g.passed}
-    assert failed == {"integral_error_max", "shepard_interior_cubic_2d_h3", "shepard_interior_cubic_3d_h3"}
+    assert failed == {"integral_error_max", f"shepard_interior_{wrong}_2d_h3", f"shepard_interior_{wrong}_3d_h3"}
+    assert set(c["gates"]) <= {"integral_error_max", *(f"shepard_interior_{k}_{d}d_h3" for k in
+                                                        ("poly6", "cubic", "wendland_c2") for d in (2, 3))}
 
 
 def test_cli_run_writes_the_table(tmp_path, capsys):
