@@ -122,6 +122,25 @@ def _parser() -> argparse.ArgumentParser:
                                     "contract (frame shapes, dtypes, times, particle order, units, stats), one line "
                                     "each. Exit status: 0 every rule holds, 2 a rule is broken or the solver failed.")
     cs.add_argument("solver")
+    hs = sub.add_parser("history", help="every metric and the speed over commits, per case, solver and machine",
+                        description="Read the results folders (--from, repeatable; default reports/) and print, for "
+                                    "each case, solver, machine and parameter set, the gated metrics and particle-"
+                                    "steps/s of every completed run, ordered by commit date. Exit status 0, 3 when "
+                                    "there is nothing, 2 on bad input.")
+    hs.add_argument("cases", nargs="*")
+    hs.add_argument("--from", dest="from_dirs", action="append", type=Path, default=[], metavar="DIR")
+    cp = sub.add_parser("compare", help="two results folders (or two commits in one) side by side, with verdicts",
+                        description="Compare the runs of the same case, solver and parameters in A and B (folders; "
+                                    "with --in DIR, commit prefixes within DIR): each metric A, B, ratio, verdict. "
+                                    "Exit status: 0 nothing got worse, 1 an accuracy metric got worse beyond "
+                                    "--tolerance or the speed dropped beyond --max-slowdown, 3 nothing matches, "
+                                    "2 bad input.")
+    cp.add_argument("a")
+    cp.add_argument("b")
+    cp.add_argument("--in", dest="within", type=Path, metavar="DIR", help="A and B are commits of runs in DIR")
+    cp.add_argument("--tolerance", default="1%", help="how much worse an accuracy metric may get (default 1%%)")
+    cp.add_argument("--max-slowdown", default="10%", help="how much slower B may be (default 10%%)")
+    cp.add_argument("--junit", type=Path, help="write JUnit XML here")
     rp = sub.add_parser("report", help="write one self-contained HTML page from the runs in --out",
                         description="Read <out>/runs/**/results.nc and write <out>/index.html (inline figures, "
                                     "no network, no JavaScript).")
@@ -160,6 +179,63 @@ def _stability(args, console: Console) -> int:
     console.print(table)
     console.print(f"map: {ds.attrs['path']}")
     return EXIT_OK
+
+
+def _fraction(text: str, what: str) -> float:
+    """'10%' or '0.1' -> 0.1."""
+    try:
+        value = float(text[:-1]) / 100 if text.endswith("%") else float(text)
+    except ValueError:
+        raise CaseError(f"{what} {text!r}: expected a percentage such as 10%") from None
+    if not 0 <= value < 10:
+        raise CaseError(f"{what} {text!r}: expected a percentage between 0% and 1000%")
+    return value
+
+
+def _history(args, console: Console) -> int:
+    from . import history
+
+    lines = history.lines(history.points(args.from_dirs or [Path("reports")], args.cases))
+    for (case, solver, machine, digest), pts in lines.items():
+        gated = [m for m in pts[-1].gates if m in pts[-1].metrics] or sorted(pts[-1].metrics)[:4]
+        shown = [*[m for m in gated if m != history.SPEED], history.SPEED]
+        table = Table("commit", "date", "solver identity", *shown,
+                      title=f"{case} / {solver} on {machine} (parameters {digest[:10]})")
+        for p in pts:
+            table.add_row(p.commit, p.when[:19], p.attrs.get("solver_version", ""),
+                          *[f"{p.metrics.get(m, float('nan')):.4g}" for m in shown])
+        console.print(table)
+    if not lines:
+        console.print("nothing to show: no completed runs", markup=False)
+        return 3
+    return EXIT_OK
+
+
+def _compare(args, console: Console) -> int:
+    from . import history
+
+    tolerance, slowdown = _fraction(args.tolerance, "--tolerance"), _fraction(args.max_slowdown, "--max-slowdown")
+    if args.within is not None:
+        a_pts, b_pts = history.split_by_commit(history.points([args.within]), args.a, args.b)
+    else:
+        a_pts, b_pts = history.points([Path(args.a)]), history.points([Path(args.b)])
+    comparisons = history.compare(a_pts, b_pts, tolerance, slowdown)
+    style = {"worse": "red", "better": "green"}
+    for c in comparisons:
+        table = Table("metric", "A", "B", "B / A", "verdict", "note",
+                      title=f"{c.case} / {c.solver} (parameters {c.digest[:10]})")
+        for r in c.rows:
+            s = style.get(r.verdict)
+            table.add_row(r.metric, f"{r.a:.4g}", f"{r.b:.4g}", f"{r.ratio:.4g}",
+                          f"[{s}]{r.verdict}[/{s}]" if s else r.verdict, r.detail)
+        console.print(table)
+    if args.junit:
+        history.junit(comparisons, args.junit)
+    code = history.exit_status(comparisons)
+    worse = sum(r.worse for c in comparisons for r in c.rows)
+    console.print(f"compared {len(comparisons)} case/solver pairs: {worse} worse" if comparisons else
+                  "nothing to compare: no case, solver and parameters in both", markup=False)
+    return code
 
 
 def _check_solver(args, console: Console) -> int:
@@ -483,6 +559,10 @@ def main(argv: list[str] | None = None) -> int:
             return _report(args, console)
         if args.verb == "check-solver":
             return _check_solver(args, console)
+        if args.verb == "history":
+            return _history(args, console)
+        if args.verb == "compare":
+            return _compare(args, console)
         return _run(args, console)
     except (CaseError, SolverError, StoreError, ExecutorError) as e:
         return fail(str(e))

@@ -30,18 +30,21 @@ from .store import atomic_path
 
 
 @lru_cache(maxsize=None)
-def git_commit() -> tuple[str, bool | None]:
-    """(commit, dirty) of the sphbench checkout this code runs from; ("none", None) when it
-    runs from an installed package (a parent repository is not sphbench's)."""
+def git_commit() -> tuple[str, bool | None, str]:
+    """(commit, dirty, commit date ISO 8601) of the sphbench checkout this code runs from;
+    ("none", None, "") when it runs from an installed package (a parent repository is not
+    sphbench's)."""
     top = PACKAGE.parent
     if not (top / ".git").exists():
-        return "none", None
+        return "none", None, ""
     try:
-        head = subprocess.run(["git", "-C", str(top), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5)
+        head = subprocess.run(["git", "-C", str(top), "show", "-s", "--format=%H %cI", "HEAD"], capture_output=True,
+                              text=True, timeout=5)
         diff = subprocess.run(["git", "-C", str(top), "diff", "--quiet", "HEAD", "--"], capture_output=True, timeout=5)
     except (OSError, subprocess.SubprocessError):
-        return "unknown", None
-    return (head.stdout.strip() or "unknown"), diff.returncode != 0
+        return "unknown", None, ""
+    commit, _, date = head.stdout.strip().partition(" ")
+    return (commit or "unknown"), diff.returncode != 0, date
 
 
 def machine_id() -> str:
@@ -87,7 +90,7 @@ def dataset(case: Case, run: dict, status: str, evaluation, gates: list[GateResu
                              {"long_name": "relative distance to the bound, negative when breached"})
         ds["gate_overridden"] = ("gate", np.array([int(g.overridden) for g in gates], dtype=np.int8),
                                  {"long_name": "1 the bound was rewritten by --set, 0 it is the case file's"})
-    commit, dirty = git_commit()
+    commit, dirty, commit_date = git_commit()
     ds.attrs.update({
         "case": case.name, "case_file": str(case.path), "kind": case.kind, "description": case.params["description"],
         "tags": ",".join(case.tags), "parameters": case.toml(), "parameters_digest": case.digest(),
@@ -95,7 +98,7 @@ def dataset(case: Case, run: dict, status: str, evaluation, gates: list[GateResu
         "solver": run["solver"], "solver_version": run["solver_identity"],
         "solver_options": tomli_w.dumps({k: v for k, v in run["solver_options"].items() if v is not None}), "kind_identity": run["kind_identity"],
         "run_key": run["run_key"], "status": status,
-        "sphbench_version": __version__, "git_commit": commit,
+        "sphbench_version": __version__, "git_commit": commit, "git_commit_date": commit_date,
         "git_dirty": "unknown" if dirty is None else ("yes" if dirty else "no"),
         "machine": machine(), "machine_id": machine_id(),
         "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),

@@ -215,7 +215,7 @@ def build(out: Path, title: str | None = None) -> Path:
     bad_rows = "".join(f"<tr><td>{_esc(c)}</td><td>{_esc(s)}</td><td>{_esc(d)}</td>"
                        f"<td class=\"unstable\">{_esc(st)}</td></tr>" for c, s, d, st in rows)
     body = [f"<h1>{_esc(title or 'sphbench report')}</h1>",
-            f'<p class="meta">sphbench {__version__}, commit {_esc(git_commit())}, {_esc(machine())}, '
+            f'<p class="meta">sphbench {__version__}, commit {_esc(git_commit()[0][:12])}, {_esc(machine())}, '
             f'{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC; {len(runs)} runs</p>',
             f'<p>gates of the latest run per case: <span class="pass">{npass} pass</span>, '
             f'<span class="fail">{nfail} fail</span>, <span class="unstable">{nbad} unstable or failed runs</span>'
