@@ -141,6 +141,22 @@ def _parser() -> argparse.ArgumentParser:
     cp.add_argument("--tolerance", default="1%", help="how much worse an accuracy metric may get (default 1%%)")
     cp.add_argument("--max-slowdown", default="10%", help="how much slower B may be (default 10%%)")
     cp.add_argument("--junit", type=Path, help="write JUnit XML here")
+    pb = sub.add_parser("publish", help="a static site of results: index, a page per case with history, stability",
+                        description="Read the results folders (--from, repeatable; default reports/) and write a "
+                                    "static site to --out: index.html (cases and solvers with their latest verdicts, "
+                                    "failed runs), cases/<case>.html (figures, history plots, speed against error), "
+                                    "stability.html. It opens offline; any static host serves it.")
+    pb.add_argument("--from", dest="from_dirs", action="append", type=Path, default=[], metavar="DIR")
+    pb.add_argument("--out", type=Path, required=True, help="the site folder")
+    pb.add_argument("--title", help="site title (default: sphbench results)")
+    sv = sub.add_parser("serve", help="serve a site (or a results folder, republished as runs land) on 127.0.0.1",
+                        description="Serve FOLDER over HTTP: a published site as it is, or a results folder "
+                                    "published into FOLDER/site and republished whenever a run starts or ends. "
+                                    "Binds 127.0.0.1 unless --host says otherwise; Ctrl-C stops it (exit 0).")
+    sv.add_argument("folder", type=Path)
+    sv.add_argument("--port", type=int, default=8000, help="port (default 8000; 0 picks a free one)")
+    sv.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
+    sv.add_argument("--interval", type=float, default=2.0, metavar="S", help="seconds between checks for new results")
     rp = sub.add_parser("report", help="write one self-contained HTML page from the runs in --out",
                         description="Read <out>/runs/**/results.nc and write <out>/index.html (inline figures, "
                                     "no network, no JavaScript).")
@@ -561,6 +577,23 @@ def main(argv: list[str] | None = None) -> int:
             return _check_solver(args, console)
         if args.verb == "history":
             return _history(args, console)
+        if args.verb == "publish":
+            from .report import publish
+
+            folders = args.from_dirs or [Path("reports")]
+            for f in folders:
+                if not (Path(f) / "runs").is_dir():
+                    raise CaseError(f"{f}: no runs/ folder: nothing to publish")
+            console.print(f"site: {publish(folders, args.out, args.title)}")
+            return EXIT_OK
+        if args.verb == "serve":
+            from .serve import serve
+
+            try:
+                serve(args.folder, args.port, args.host, args.interval, console)
+            except (KeyboardInterrupt, Interrupted):
+                console.print("stopped", markup=False)
+            return EXIT_OK
         if args.verb == "compare":
             return _compare(args, console)
         return _run(args, console)

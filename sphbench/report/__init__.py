@@ -198,35 +198,114 @@ def _stability_maps(out: Path) -> str:
     return '<h2 id="stability">stability maps</h2>' + "".join(parts) if parts else ""
 
 
-def build(out: Path, title: str | None = None) -> Path:
-    """Write ``<out>/index.html`` atomically and return its path."""
-    runs, incomplete = load_runs(out)
+def _collect(folders) -> tuple[dict[str, list[Run]], list[Run], list[store.StoredRun]]:
+    runs, incomplete = [], []
+    for folder in folders:
+        r, i = load_runs(folder)
+        runs += r
+        incomplete += i
     by_case: dict[str, list[Run]] = {}
-    for r in runs:
+    for r in sorted(runs, key=lambda r: r.ds.attrs.get("created", "")):
         by_case.setdefault(r.case, []).append(r)
+    return by_case, runs, incomplete
+
+
+def _header(title: str, by_case: dict[str, list[Run]], runs: list[Run], link) -> list[str]:
     latest = {c: rs[-1] for c, rs in by_case.items()}
     npass = sum(g[3] for r in latest.values() for g in r.gates())
     nfail = sum(not g[3] for r in latest.values() for g in r.gates())
     nbad = sum(r.status != "completed" for r in latest.values())
-    links = " ".join(f'<a href="#{_esc(c)}">{_esc(c)}</a>' for c in by_case)
-    bad = [r for r in runs if r.status != "completed"]
-    rows = [(r.case, r.ds.attrs["solver"], r.path.parent.name, r.status) for r in bad]
-    rows += [(r.case, r.solver, r.dir.name, r.status) for r in incomplete]
-    bad_rows = "".join(f"<tr><td>{_esc(c)}</td><td>{_esc(s)}</td><td>{_esc(d)}</td>"
-                       f"<td class=\"unstable\">{_esc(st)}</td></tr>" for c, s, d, st in rows)
-    body = [f"<h1>{_esc(title or 'sphbench report')}</h1>",
+    links = " ".join(f'<a href="{link(c)}">{_esc(c)}</a>' for c in by_case)
+    return [f"<h1>{_esc(title)}</h1>",
             f'<p class="meta">sphbench {__version__}, commit {_esc(git_commit()[0][:12])}, {_esc(machine())}, '
             f'{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC; {len(runs)} runs</p>',
             f'<p>gates of the latest run per case: <span class="pass">{npass} pass</span>, '
             f'<span class="fail">{nfail} fail</span>, <span class="unstable">{nbad} unstable or failed runs</span>'
             f" &mdash; {links}</p>"]
-    if rows:
-        body.append(f'<h2 id="failed">failed, unstable, interrupted and incomplete runs</h2><table><tr><th>case</th><th>solver</th><th>run</th>'
-                    f"<th>status</th></tr>{bad_rows}</table>")
-    body += [_case_section(c, rs) for c, rs in by_case.items()]
-    body.append(_stability_maps(out))
-    page = (f"<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>{_esc(title or 'sphbench report')}</title>"
+
+
+def _failed(runs: list[Run], incomplete: list[store.StoredRun]) -> str:
+    rows = [(r.case, r.ds.attrs["solver"], r.path.parent.name, r.status) for r in runs if r.status != "completed"]
+    rows += [(r.case, r.solver, r.dir.name, r.status) for r in incomplete]
+    if not rows:
+        return ""
+    body = "".join(f"<tr><td>{_esc(c)}</td><td>{_esc(s)}</td><td>{_esc(d)}</td>"
+                   f"<td class=\"unstable\">{_esc(st)}</td></tr>" for c, s, d, st in rows)
+    return ('<h2 id="failed">failed, unstable, interrupted and incomplete runs</h2><table><tr><th>case</th>'
+            f"<th>solver</th><th>run</th><th>status</th></tr>{body}</table>")
+
+
+def _page(title: str, body: list[str]) -> str:
+    return (f"<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>{_esc(title)}</title>"
             f"<style>{CSS}</style></head><body>{''.join(body)}</body></html>")
+
+
+def _history(runs: list[Run], page_dir: Path) -> str:
+    """One plot per gated metric for every history line (solver, machine, parameters) with
+    runs of two or more commits or solver identities; points link to their run folders."""
+    groups: dict[tuple, list[Run]] = {}
+    for r in runs:
+        if r.status == "completed":
+            a = r.ds.attrs
+            groups.setdefault((a["solver"], a.get("machine_id", "?"), a.get("parameters_digest", "")), []).append(r)
+    figs = []
+    for (solver, machine_id, _), rs in groups.items():
+        states = {(r.ds.attrs.get("git_commit"), r.ds.attrs.get("solver_version")) for r in rs}
+        if len(states) < 2:
+            continue
+        rs = sorted(rs, key=lambda r: (r.ds.attrs.get("git_commit_date") or r.ds.attrs.get("created", "")))
+        gates = {k: v for k, v in rs[-1].params().get("gates", {}).items() if k != "baseline"}
+        for metric, bound in gates.items():
+            pts = [(f"{r.ds.attrs.get('git_commit', '?')[:7]} {r.ds.attrs.get('solver_version', '')[-6:]}",
+                    float(r.ds[metric]), os.path.relpath(r.path.parent, page_dir)) for r in rs if metric in r.ds]
+            figs.append(figures.history(pts, metric, bound, f"{metric}: {solver} on {machine_id}"))
+    return '<h3>history</h3><div class="figs">' + "".join(figs) + "</div>" if figs else ""
+
+
+def build(out: Path, title: str | None = None) -> Path:
+    """Write ``<out>/index.html`` atomically and return its path."""
+    title = title or "sphbench report"
+    by_case, runs, incomplete = _collect([out])
     Path(out).mkdir(parents=True, exist_ok=True)
-    target = Path(out) / "index.html"
-    return store.write_text_atomic(page, target)
+    body = _header(title, by_case, runs, lambda c: f"#{_esc(c)}") + [_failed(runs, incomplete)]
+    body += [_case_section(c, rs) + _history(rs, Path(out)) for c, rs in by_case.items()]
+    body.append(_stability_maps(out))
+    return store.write_text_atomic(_page(title, body), Path(out) / "index.html")
+
+
+def _file_name(case: str) -> str:
+    return store.folder_name(case) + ".html"
+
+
+def publish(folders, site: Path, title: str | None = None) -> Path:
+    """A static site in ``site`` from the results folders: ``index.html`` (every case and
+    solver with the latest verdicts, failed runs), ``cases/<case>.html`` (the case with its
+    history plots) and ``stability.html``. Relative links only: it opens offline and any
+    static host serves it. Returns the index."""
+    title = title or "sphbench results"
+    site = Path(site)
+    (site / "cases").mkdir(parents=True, exist_ok=True)
+    by_case, runs, incomplete = _collect(folders)
+    verdicts = []
+    for case, rs in by_case.items():
+        for solver in dict.fromkeys(r.ds.attrs["solver"] for r in rs):
+            last = [r for r in rs if r.ds.attrs["solver"] == solver][-1]
+            g = last.gates()
+            verdicts.append(f'<tr><td><a href="cases/{_file_name(case)}">{_esc(case)}</a></td><td>{_esc(solver)}</td>'
+                            f"<td>{_esc(last.status)}</td><td class=\"pass\">{sum(x[3] for x in g)}</td>"
+                            f"<td class=\"fail\">{sum(not x[3] for x in g)}</td>"
+                            f"<td>{_esc(last.ds.attrs.get('created', ''))}</td></tr>")
+    maps = "".join(_stability_maps(f) for f in folders)
+    index = _header(title, by_case, runs, lambda c: f"cases/{_file_name(c)}")
+    index.append('<h2 id="latest">latest verdicts</h2><table><tr><th>case</th><th>solver</th><th>status</th>'
+                 f"<th>pass</th><th>fail</th><th>run</th></tr>{''.join(verdicts)}</table>")
+    if maps:
+        index.append('<p><a href="stability.html">stability maps</a></p>')
+    index.append(_failed(runs, incomplete))
+    for case, rs in by_case.items():
+        body = [f'<p><a href="../index.html">&larr; {_esc(title)}</a></p>', _case_section(case, rs),
+                _history(rs, site / "cases")]
+        store.write_text_atomic(_page(f"{case} - {title}", body), site / "cases" / _file_name(case))
+    store.write_text_atomic(_page(f"stability - {title}", ['<p><a href="index.html">&larr; back</a></p>', maps]),
+                            site / "stability.html")
+    return store.write_text_atomic(_page(title, index), site / "index.html")

@@ -116,6 +116,23 @@ def convergence(groups: dict[str, tuple[np.ndarray, np.ndarray, float]], metric:
     return _svg(fig)
 
 
+def history(points: list[tuple[str, float, str]], metric: str, bound: dict | None, title: str) -> str:
+    """points: (label, value, link) in date order; the gate bound (max, min or within) is drawn,
+    and each point links to its run."""
+    fig, ax = _axes("run (commit, in date order)", metric, title, size=(5.2, 2.8))
+    x = np.arange(len(points))
+    ax.plot(x, [p[1] for p in points], "-", color="tab:blue", lw=1)
+    dots = ax.scatter(x, [p[1] for p in points], color="tab:blue", zorder=3)
+    dots.set_urls([p[2] for p in points])
+    ax.set_xticks(x, [p[0] for p in points], rotation=40, ha="right", fontsize=7)
+    for kind, b in (bound or {}).items():
+        for level in (b if kind == "within" else [b]):
+            ax.axhline(level, color="tab:red", ls="--", lw=1)
+        ax.annotate(f"gate: {kind} {b}", (0, 1), xycoords="axes fraction", fontsize=7, color="tab:red",
+                    xytext=(4, -10), textcoords="offset points")
+    return _svg(fig)
+
+
 def pareto(points: list[tuple[float, float, str]], metric: str) -> str:
     """points: (error, wall time, label); the Pareto front (no point both faster and more accurate) is drawn."""
     fig, ax = _axes(f"{metric} (1)", "wall time (s)", "wall time against error")

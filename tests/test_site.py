@@ -1,0 +1,149 @@
+"""``sphbench publish`` and ``serve``: a static site from results of real low-resolution runs at
+two commits, every page served with its figures, and a live site that shows a new run."""
+
+import re
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+
+import pytest
+
+from sphbench import case as case_mod, cli, results
+from sphbench.runner import run_case
+
+COLUMN = ["resolution.particles_across=10", "time.end=0.2", "time.outputs=2"]
+CHROMIUM, DRIVER = shutil.which("chromium"), shutil.which("chromedriver")
+
+
+@pytest.fixture(scope="module")
+def results_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("results")
+    mp = pytest.MonkeyPatch()
+    for commit, date in (("aaaa1111", "2026-12-01T00:00:00Z"), ("bbbb2222", "2026-12-02T00:00:00Z")):
+        mp.setattr(results, "git_commit", lambda c=commit, d=date: (c, False, d))
+        run_case(case_mod.load("hydrostatic", COLUMN), "reference", out, progress=False)
+    mp.undo()
+    run_case(case_mod.load("hydrostatic", [*COLUMN, "time.cfl=8.0"]), "reference", out, progress=False)
+    return out
+
+
+@pytest.fixture(scope="module")
+def site(results_dir, tmp_path_factory):
+    site = tmp_path_factory.mktemp("site")
+    assert cli.main(["publish", "--from", str(results_dir), "--out", str(site), "--title", "test site"]) == 0
+    return site
+
+
+def test_the_site_is_static_and_offline(site):
+    pages = sorted(site.rglob("*.html"))
+    assert {p.relative_to(site).as_posix() for p in pages} == {"index.html", "stability.html", "cases/hydrostatic.html"}
+    for p in pages:
+        text = p.read_text()
+        assert "<script" not in text and not re.search(r'(src|href)="https?:', text)
+    index = (site / "index.html").read_text()
+    assert 'href="cases/hydrostatic.html"' in index and "unstable: " in index and "latest verdicts" in index
+    case = (site / "cases" / "hydrostatic.html").read_text()
+    assert "<h3>history</h3>" in case and "aaaa111" in case and "bbbb222" in case
+    assert re.search(r'href="\.\./\.\./[^"]*runs/hydrostatic/reference/', case)  # history points link to runs
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start_server(folder, *extra):
+    port = free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "sphbench.cli", "serve", str(folder), "--port", str(port), *extra],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    url = f"http://127.0.0.1:{port}/"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        try:
+            urllib.request.urlopen(url, timeout=2)
+            return proc, url
+        except OSError:
+            assert proc.poll() is None, proc.communicate()
+            time.sleep(0.2)
+    proc.kill()
+    pytest.fail("serve did not answer within 60 s")
+
+
+def stop(proc):
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0 and "stopped" in out, out + err
+
+
+def get(url) -> tuple[int, str]:
+    with urllib.request.urlopen(url, timeout=10) as r:
+        return r.status, r.read().decode()
+
+
+def test_every_page_is_served_and_nothing_outside(site):
+    proc, url = start_server(site)
+    try:
+        for page in ("index.html", "stability.html", "cases/hydrostatic.html"):
+            status, text = get(url + page)
+            assert status == 200 and "<html" in text
+        with pytest.raises(urllib.error.HTTPError) as e:
+            get(url + "../../etc/passwd")
+        assert e.value.code == 404
+    finally:
+        stop(proc)
+
+
+@pytest.mark.skipif(not (CHROMIUM and DRIVER), reason="Debian chromium and chromium-driver are not installed "
+                                                      "(.ci/run installs them with apt-get)")
+def test_pages_render_with_their_figures_in_headless_chromium(site, tmp_path):
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = CHROMIUM
+    for flag in ("--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                 "--disable-component-update", f"--user-data-dir={tmp_path / 'profile'}", "--window-size=1200,2000"):
+        opts.add_argument(flag)
+    proc, url = start_server(site)
+    driver = webdriver.Chrome(service=Service(DRIVER), options=opts)
+    try:
+        driver.get(url + "index.html")
+        assert driver.find_element("css selector", "a[href='cases/hydrostatic.html']")
+        driver.save_screenshot(str(tmp_path / "index.png"))
+        driver.get(url + "cases/hydrostatic.html")
+        sizes = driver.execute_script(
+            "return [...document.querySelectorAll('figure.fig')].map(f => {const r = f.getBoundingClientRect();"
+            " return [r.width, r.height]})")
+        assert len(sizes) >= 3 and all(w > 50 and h > 50 for w, h in sizes)
+    finally:
+        driver.quit()
+        stop(proc)
+
+
+def test_a_new_run_appears_without_a_restart(tmp_path):
+    run_case(case_mod.load("hydrostatic", COLUMN), "reference", tmp_path, progress=False)
+    proc, url = start_server(tmp_path, "--interval", "0.3")
+    try:
+        assert "cases/kernels.html" not in get(url + "index.html")[1]
+        run_case(case_mod.load("kernels"), "reference", tmp_path, progress=False)
+        deadline = time.monotonic() + 30
+        while "cases/kernels.html" not in get(url + "index.html")[1]:
+            assert time.monotonic() < deadline, "the new run never appeared"
+            time.sleep(0.3)
+        assert get(url + "cases/kernels.html")[0] == 200
+    finally:
+        stop(proc)
+
+
+def test_bad_port_and_folder_are_one_line_exit_2(tmp_path, capsys):
+    (tmp_path / "runs").mkdir()
+    assert cli.main(["serve", str(tmp_path), "--port", "70000"]) == 2
+    assert cli.main(["serve", str(tmp_path / "nowhere")]) == 2
+    assert cli.main(["publish", "--from", str(tmp_path / "nowhere"), "--out", str(tmp_path / "site")]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 3
