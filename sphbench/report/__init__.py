@@ -294,11 +294,12 @@ def publish(folders, site: Path, title: str | None = None) -> Path:
             verdicts.append(f'<tr><td><a href="cases/{_file_name(case)}">{_esc(case)}</a></td><td>{_esc(solver)}</td>'
                             f"<td>{_esc(last.status)}</td><td class=\"pass\">{sum(x[3] for x in g)}</td>"
                             f"<td class=\"fail\">{sum(not x[3] for x in g)}</td>"
+                            f"<td>{_esc(last.ds.attrs.get('git_commit', '?')[:10])}</td>"
                             f"<td>{_esc(last.ds.attrs.get('created', ''))}</td></tr>")
     maps = "".join(_stability_maps(f) for f in folders)
     index = _header(title, by_case, runs, lambda c: f"cases/{_file_name(c)}")
     index.append('<h2 id="latest">latest verdicts</h2><table><tr><th>case</th><th>solver</th><th>status</th>'
-                 f"<th>pass</th><th>fail</th><th>run</th></tr>{''.join(verdicts)}</table>")
+                 f"<th>pass</th><th>fail</th><th>commit</th><th>ran</th></tr>{''.join(verdicts)}</table>")
     if maps:
         index.append('<p><a href="stability.html">stability maps</a></p>')
     index.append(_failed(runs, incomplete))
