@@ -84,3 +84,29 @@ def test_run_labels_name_the_solver_and_its_method():
     params = case_mod.load("dam_break", ["solver.method=dfsph", "resolution.particles_across=12"]).toml()
     run = Run(Path("x/results.nc"), xr.Dataset(attrs={"solver": "splishsplash", "parameters": params}))
     assert run.label() == "splishsplash dfsph artificial n=12"
+
+
+@pytest.fixture(scope="module")
+def run_3d(tmp_path_factory):
+    out = tmp_path_factory.mktemp("3d")
+    run_case(case_mod.load("hydrostatic", ["dimension=3", "resolution.particles_across=8", "geometry.depth=1.0",
+                                           "time.end=0.05", "time.outputs=1"]), "reference", out, progress=False)
+    return out
+
+
+def test_a_3d_run_gets_a_3d_picture_or_says_why_not(run_3d):
+    from sphbench.report import pictures
+
+    text = build(run_3d).read_text()
+    if pictures.unavailable() is None:
+        assert 'alt="3D particle snapshot"' in text
+    else:
+        assert "x-y projection: 3D pictures need pyvista" in text
+
+
+def test_without_off_screen_opengl_the_report_falls_back(run_3d, monkeypatch):
+    from sphbench.report import pictures
+
+    monkeypatch.setattr(pictures, "unavailable", lambda: "no usable off-screen OpenGL (test)")
+    text = build(run_3d).read_text()
+    assert "x-y projection" in text and "(test)" in text and 'alt="3D particle snapshot"' not in text

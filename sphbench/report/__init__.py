@@ -25,7 +25,7 @@ from .. import __version__, store
 from ..results import git_commit, machine
 from ..stability import grid
 from ..sweep import fitted_order
-from . import figures
+from . import figures, pictures
 
 KEY_FIGURE = {"hydrostatic": figures.hydrostatic, "poiseuille": figures.poiseuille,
               "dam_break": figures.dam_break, "dam_break_wall": figures.dam_break_wall}
@@ -117,7 +117,15 @@ def _snapshot(run: Run) -> str:
     if not frames:
         return ""
     mesh = meshio.read(frames[-1])
-    return figures.snapshot(mesh.points, mesh.point_data["pressure"], float(run.ds.attrs.get("simulated_s", 0.0)))
+    t = float(run.ds.attrs.get("simulated_s", 0.0))
+    if run.params().get("dimension") == 3:
+        why = pictures.unavailable()
+        if why is None:
+            return pictures.snapshot_3d(mesh.points, mesh.point_data["pressure"], t)
+        return figures.snapshot(mesh.points, mesh.point_data["pressure"], t).replace(
+            "</figure>", f"<figcaption>x-y projection: 3D pictures need pyvista with off-screen OpenGL; {_esc(why)}"
+                         "</figcaption></figure>")
+    return figures.snapshot(mesh.points, mesh.point_data["pressure"], t)
 
 
 def _case_section(case: str, runs: list[Run]) -> str:
