@@ -15,7 +15,8 @@ from functools import lru_cache
 
 import numpy as np
 
-_PROBE = ("import numpy as np, pyvista as pv; p = pv.Plotter(off_screen=True, window_size=(64, 48)); "
+_QUIET = "from vtkmodules.vtkCommonCore import vtkLogger; vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_OFF)"
+_PROBE = (f"{_QUIET}; import numpy as np, pyvista as pv; p = pv.Plotter(off_screen=True, window_size=(64, 48)); "
           "p.add_points(np.random.rand(10, 3)); img = p.screenshot(return_img=True); "
           "assert img.shape[0] == 48 and img.std() > 0; print('ok')")
 
@@ -41,15 +42,18 @@ def snapshot_3d(points: np.ndarray, pressure: np.ndarray, t: float) -> str:
     """A PNG of the particles seen from above a corner, coloured by pressure, as a figure."""
     import matplotlib.pyplot as plt
     import pyvista as pv
+    from vtkmodules.vtkCommonCore import vtkLogger
 
+    vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_OFF)  # VTK tries an X display first and logs that it has none
     plotter = pv.Plotter(off_screen=True, window_size=(640, 460))
     try:
         cloud = pv.PolyData(np.asarray(points, float))
         cloud["pressure (Pa)"] = np.asarray(pressure, float)
         plotter.add_points(cloud, scalars="pressure (Pa)", cmap="viridis", point_size=4,
-                           scalar_bar_args={"title": "pressure (Pa)", "vertical": False})
+                           scalar_bar_args={"title": "pressure (Pa)", "vertical": False, "fmt": "%.3g",
+                                            "position_x": 0.2, "width": 0.6})
         plotter.add_text(f"particles at t = {t:.4g} s", font_size=10)
-        plotter.view_isometric()
+        plotter.view_vector((1.0, 0.9, 1.6), viewup=(0.0, 1.0, 0.0))  # y is vertical in every scene
         image = plotter.screenshot(return_img=True)
     finally:
         plotter.close()
