@@ -122,6 +122,28 @@ def _parser() -> argparse.ArgumentParser:
                                     "contract (frame shapes, dtypes, times, particle order, units, stats), one line "
                                     "each. Exit status: 0 every rule holds, 2 a rule is broken or the solver failed.")
     cs.add_argument("solver")
+    ex = sub.add_parser("export", help="write a case's scene (scene.json, initial.vtu) for a solver that is a program",
+                        description="Write CASE's scene without running anything: DIR/scene.json (every parameter "
+                                    "in SI units) and DIR/initial.vtu (fluid particles, kind 0, and wall particles, "
+                                    "kind 1, with velocity, density, pressure, mass). Exit status 0, or 2.")
+    ex.add_argument("case")
+    ex.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    ex.add_argument("--out", type=Path, required=True, help="folder for scene.json and initial.vtu")
+    ev = sub.add_parser("evaluate", help="validate frames written by any program against a case",
+                        description="Read the frames at --frames (a .pvd series, or a folder of .vtu / .vtp / .vtk "
+                                    "files), validate them as CASE's observer does for a run, write results.nc and "
+                                    "print metrics and gates. Exit status: 0 gates hold, 1 a gate is breached, 2 the "
+                                    "frames cannot be used (missing fields, wrong particle count, non-finite values, "
+                                    "no frames) or bad input.")
+    ev.add_argument("case")
+    ev.add_argument("--frames", type=Path, required=True, metavar="PATH")
+    ev.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    ev.add_argument("--dt", type=float, help="s per frame number, when neither a .pvd nor field data gives the time")
+    ev.add_argument("--field", action="append", default=[], metavar="OURS=THEIRS",
+                    help="a point-data name in the files, e.g. pressure=p (repeatable)")
+    ev.add_argument("--solver-name", default="external", help="name the results are stored under (default external)")
+    ev.add_argument("--out", type=Path, default=Path("reports"), help="results folder (default: reports/)")
+    ev.add_argument("--json", action="store_true", help="print one JSON summary instead of tables")
     hs = sub.add_parser("history", help="every metric and the speed over commits, per case, solver and machine",
                         description="Read the results folders (--from, repeatable; default reports/) and print, for "
                                     "each case, solver, machine and parameter set, the gated metrics and particle-"
@@ -511,6 +533,41 @@ def _summary(outcome, console: Console) -> None:
         console.print(f"vtk:     {outcome.run_dir / 'vtk' / 'series.pvd'}")
 
 
+def _evaluate(args, console: Console) -> int:
+    from .runner import evaluate_frames
+
+    renames = {}
+    for f in args.field:
+        ours, sep, theirs = f.partition("=")
+        if not sep or ours not in ("velocity", "density", "pressure", "kind") or not theirs:
+            raise CaseError(f"--field {f!r}: expected velocity|density|pressure|kind=NAME")
+        renames[ours] = theirs
+    if args.dt is not None and not args.dt > 0:
+        raise CaseError(f"--dt must be > 0, got {args.dt:g}")
+    case = case_mod.load(args.case, args.overrides)
+    outcome = evaluate_frames(case, args.frames, args.out, args.solver_name, args.dt, renames)
+    return _report_outcome(outcome, args, console)
+
+
+def _report_outcome(outcome, args, console: Console, report=None) -> int:
+    """Print a run's (or an evaluation's) summary, or its JSON; its exit status."""
+    code = EXIT_ERROR if not outcome.completed else (EXIT_OK if all(g.passed for g in outcome.gates) else EXIT_GATE)
+    if args.json:
+        ev = outcome.evaluation
+        _print_json(console, {"case": outcome.case.name, "solver": outcome.solver, "status": outcome.status,
+                              "exit_status": code, "metrics": ev.metrics if ev else {},
+                              "units": ev.units if ev else {}, "gates": _gates_json(outcome.gates),
+                              "cost": outcome.cost, "results": str(outcome.results_path),
+                              "report": str(report) if report else None})
+        return code
+    _summary(outcome, console)
+    if report:
+        console.print(f"report: {report}")
+    if not outcome.completed:
+        console.print(f"[red]{outcome.status}[/red]")
+    return code
+
+
 def _run(args, console: Console) -> int:
     from .runner import run_case  # numba import only for verbs that compute
 
@@ -523,26 +580,12 @@ def _run(args, console: Console) -> int:
     case = case_mod.load(args.case, args.overrides)
     outcome = run_case(case, args.solver, args.out, console=console, progress=not (args.quiet or args.json),
                        max_wall=args.max_wall, max_steps=args.max_steps)
-    code = EXIT_ERROR if not outcome.completed else (EXIT_OK if all(g.passed for g in outcome.gates) else EXIT_GATE)
     report = None
     if args.report:
         from .report import build
 
         report = build(args.out)
-    if args.json:
-        ev = outcome.evaluation
-        _print_json(console, {"case": case.name, "solver": outcome.solver, "status": outcome.status,
-                              "exit_status": code, "metrics": ev.metrics if ev else {},
-                              "units": ev.units if ev else {}, "gates": _gates_json(outcome.gates),
-                              "cost": outcome.cost, "results": str(outcome.results_path),
-                              "report": str(report) if report else None})
-        return code
-    _summary(outcome, console)
-    if report:
-        console.print(f"report: {report}")
-    if not outcome.completed:
-        console.print(f"[red]{outcome.status}[/red]")
-    return code
+    return _report_outcome(outcome, args, console, report)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -577,6 +620,18 @@ def main(argv: list[str] | None = None) -> int:
             return _check_solver(args, console)
         if args.verb == "history":
             return _history(args, console)
+        if args.verb == "export":
+            from . import scenefile
+            from .kinds import get as kind_of
+
+            case = case_mod.load(args.case, args.overrides)
+            if not getattr(kind_of(case.kind), "SIMULATES", True):
+                raise CaseError(f"case {case.name!r} runs no solver: it has no scene to export")
+            scene_json, initial = scenefile.write(kind_of(case.kind).build_scene(case), case, args.out)
+            console.print(f"scene:     {scene_json}\nparticles: {initial}", markup=False)
+            return EXIT_OK
+        if args.verb == "evaluate":
+            return _evaluate(args, console)
         if args.verb == "publish":
             from .report import publish
 

@@ -28,9 +28,9 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from . import gates as gates_mod
 from . import identity, results, solvers, store
-from .case import Case
-from .solvers import SolverBlewUp, SolverError
+from .case import Case, CaseError
 from .kinds import get as get_kind
+from .solvers import SolverBlewUp, SolverError
 from .vtk import VtkSeries
 
 
@@ -371,3 +371,41 @@ def _evaluate_only(case: Case, kind, out: Path, ident: dict) -> RunOutcome:
     with _signals_held():
         path = results.write_atomic(ds, run_dir / store.RESULTS)
     return RunOutcome(case, NO_SOLVER, "completed", evaluation, gate_results, cost, run_dir, path)
+
+
+def evaluate_frames(case: Case, path: Path, out: Path = Path("reports"), solver_name: str = "external",
+                    dt: float | None = None, renames: dict | None = None) -> RunOutcome:
+    """Validate frames written by any program (``sphbench evaluate``): the case's observer sees
+    every frame in time order, and results.nc, gate verdicts and status are written as for a
+    run. Frames that cannot be used end it as ``failed: …``."""
+    from . import scenefile
+    from .vtk import FrameError
+
+    kind = get_kind(case.kind)
+    if not getattr(kind, "SIMULATES", True):
+        raise CaseError(f"case {case.name!r} runs no solver: there are no frames to evaluate")
+    wall0 = time.perf_counter()
+    scene = kind.build_scene(case)
+    status, observer, frames = "completed", kind.Observer(case, scene), []
+    try:
+        frames = scenefile.frames(path, scene, dt, renames)
+        for f in frames:
+            if not all(np.all(np.isfinite(a)) for a in (f.positions, f.velocities, f.density, f.pressure)):
+                raise FrameError(f"frame at t = {f.time:g} s has non-finite values")
+            observer.observe(f)
+    except FrameError as e:
+        status = f"failed: {e}"
+    kind_identity = getattr(kind, "IDENTITY", None) or identity.kind(kind.__file__)
+    solver_identity = f"frames {scenefile.frames_digest(path)}" if Path(path).exists() else "frames -"
+    ident = {"solver": solver_name, "solver_identity": solver_identity, "solver_options": {},
+             "kind_identity": kind_identity,
+             "run_key": store.run_key(case.digest(), kind_identity, solver_name, solver_identity)}
+    run_dir = store.new_run(out, case.name, solver_name, ident["run_key"], {"tags": case.tags, "frames": str(path)})
+    evaluation = observer.result() if observer.times else None
+    gate_results = gates_mod.evaluate(case["gates"], evaluation.metrics if evaluation else {}, case.gate_overridden)
+    cost = {"wall_time_s": time.perf_counter() - wall0, "n_particles": scene.n_particles, "spacing_m": scene.spacing,
+            "frames": len(frames), "simulated_s": float(observer.times[-1]) if observer.times else 0.0}
+    ds = results.dataset(case, ident, status, evaluation, gate_results, cost, np.empty(0))
+    with _signals_held():
+        path_nc = results.write_atomic(ds, run_dir / store.RESULTS)
+    return RunOutcome(case, solver_name, status, evaluation, gate_results, cost, run_dir, path_nc)

@@ -1,27 +1,24 @@
-"""VTK output ParaView opens: one .vtu per frame (point data ``velocity`` with 3 components,
-``density``, ``pressure``) and a ``series.pvd`` collection, each written atomically."""
+"""VTK files: the frames a run writes (one .vtu per frame with point data ``velocity`` with 3
+components, ``density``, ``pressure``, and a ``series.pvd`` collection, each written
+atomically, so ParaView opens them), and the one reader of frames written by anyone
+(``read_series``, used by ``sphbench evaluate``)."""
 
 from __future__ import annotations
 
-import os
-import tempfile
+import re
+import xml.etree.ElementTree as ET
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 import meshio
 import numpy as np
 
+from .store import atomic_path
+
 
 def _atomic(path: Path, write) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.chmod(tmp, 0o644)  # mkstemp makes 0600
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_path(path) as tmp:
+        write(str(tmp))
 
 
 def _pad3(a: np.ndarray) -> np.ndarray:
@@ -55,3 +52,66 @@ class VtkSeries:
         text = ('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n  <Collection>\n'
                 f"{rows}\n  </Collection>\n</VTKFile>\n")
         _atomic(self.dir / "series.pvd", lambda tmp: Path(tmp).write_text(text))
+
+
+class FrameError(ValueError):
+    """Frames that cannot be read or used; the message is one line."""
+
+
+SUFFIXES = (".vtu", ".vtp", ".vtk")
+
+
+def _pvd_entries(path: Path) -> list[tuple[float, Path]]:
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError) as e:
+        raise FrameError(f"{path}: not a readable .pvd collection ({e})") from None
+    out = []
+    for ds in root.iter("DataSet"):
+        try:
+            out.append((float(ds.get("timestep")), path.parent / ds.get("file")))
+        except (TypeError, ValueError):
+            raise FrameError(f"{path}: a DataSet without a numeric timestep and a file") from None
+    return out
+
+
+def _time_of(mesh, path: Path, dt: float | None) -> float:
+    for key in ("time", "TimeValue", "TIME"):
+        if key in mesh.field_data:
+            return float(np.ravel(mesh.field_data[key])[0])
+    number = re.findall(r"\d+", path.stem)
+    if dt is not None and number:
+        return int(number[-1]) * dt
+    raise FrameError(f"{path}: no time (no .pvd, no field data 'time' or 'TimeValue'); give --dt to take it "
+                     "from the number in the file name")
+
+
+def read_series(path: Path, dt: float | None = None, renames: dict[str, str] | None = None):
+    """(time, mesh, fields) of every frame, in time order. ``path`` is a .pvd or a folder of
+    .vtu / .vtp / legacy .vtk files; ``renames`` maps our names (velocity, density,
+    pressure, kind) to the file's."""
+    path = Path(path)
+    if path.is_file() and path.suffix == ".pvd":
+        entries = _pvd_entries(path)
+    elif path.is_dir():
+        files = sorted(f for f in path.iterdir() if f.suffix in SUFFIXES)
+        entries = [(None, f) for f in files]
+    else:
+        raise FrameError(f"{path}: expected a .pvd file or a folder of .vtu / .vtp / .vtk files")
+    if not entries:
+        raise FrameError(f"{path}: no frames")
+    names = {"velocity": "velocity", "density": "density", "pressure": "pressure", "kind": "kind", **(renames or {})}
+    frames = []
+    for t, f in entries:
+        try:
+            mesh = meshio.read(f)
+        except Exception as e:  # meshio raises many kinds for a broken file
+            raise FrameError(f"{f}: unreadable ({type(e).__name__}: {e})".splitlines()[0]) from None
+        fields = {ours: np.asarray(mesh.point_data[theirs]) for ours, theirs in names.items()
+                  if theirs in mesh.point_data}
+        for need in ("velocity", "density", "pressure"):
+            if need not in fields:
+                raise FrameError(f"{f}: no point data {names[need]!r} (fields: {', '.join(mesh.point_data) or 'none'}; "
+                                 f"rename with --field {need}=NAME)")
+        frames.append((t if t is not None else _time_of(mesh, f, dt), mesh, fields))
+    return sorted(frames, key=lambda x: x[0])
