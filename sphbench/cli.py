@@ -627,7 +627,7 @@ def main(argv: list[str] | None = None) -> int:
             case = case_mod.load(args.case, args.overrides)
             if not getattr(kind_of(case.kind), "SIMULATES", True):
                 raise CaseError(f"case {case.name!r} runs no solver: it has no scene to export")
-            scene_json, initial = scenefile.write(kind_of(case.kind).build_scene(case), case, args.out)
+            scene_json, initial = scenefile.write_scene(kind_of(case.kind).build_scene(case), args.out, case)
             console.print(f"scene:     {scene_json}\nparticles: {initial}", markup=False)
             return EXIT_OK
         if args.verb == "evaluate":

@@ -253,6 +253,8 @@ def identify(case: Case, solver_name: str) -> tuple[object, dict]:
         options = {}
     else:
         (solver, options), name = solvers.create(solver_name, case["solver"]), solver_name
+        if solver_name.endswith(".toml"):  # a described program: stored under the name it declares
+            name = solver.name
         version = solver.version()
     return solver, {"solver": name, "solver_identity": version, "solver_options": options,
                     "kind_identity": kind_identity,
@@ -289,14 +291,14 @@ def run_case(case: Case, solver_name: str = "reference", out: Path = Path("repor
     if missing:
         raise SolverError(f"solver {solver_name!r} cannot run case {case.name!r}: {'; '.join(missing)}")
     observer = kind.Observer(case, scene)
-    run_dir = store.new_run(out, case.name, solver_name, ident["run_key"], {"tags": case.tags})
+    run_dir = store.new_run(out, case.name, ident["solver"], ident["run_key"], {"tags": case.tags})
     series = VtkSeries(run_dir / "vtk")
     status = "completed"
     n = scene.n_particles
     frame = None
     interrupted = None
     wall0 = time.perf_counter()
-    bar = _Progress(console, progress, f"{case.name} / {solver_name}", scene.end_time)
+    bar = _Progress(console, progress, f"{case.name} / {ident['solver']}", scene.end_time)
     monitor = _Monitor(scene, solver, bar, max_wall, max_steps)
     advance_args = (monitor,) if _takes_monitor(solver) else ()
     try:
@@ -324,6 +326,8 @@ def run_case(case: Case, solver_name: str = "reference", out: Path = Path("repor
         status = f"interrupted by {signal.Signals(interrupted).name} at t = {monitor.t:.6g} s"
     finally:
         bar.close()
+        if hasattr(solver, "close"):  # a solver that runs a process stops it, whatever ended the run
+            solver.close()
     with _signals_held():
         outcome = _finish(case, solver, ident, status, observer, frame, n, scene, wall0, run_dir)
     if interrupted is not None:

@@ -31,12 +31,13 @@ def _vec(v):
     return None if v is None else [float(x) for x in v]
 
 
-def scene_dict(scene: Scene, case: Case) -> dict:
+def scene_dict(scene: Scene, case: Case | None = None) -> dict:
     p = scene.physics
-    times, is_output = scene.observation_times()
+    times, _ = scene.observation_times()
     return {
         "schema_version": SCHEMA_VERSION,
-        "case": case.name, "kind": case.kind, "parameters_digest": case.digest(),
+        "case": case.name if case else None, "kind": case.kind if case else None,
+        "parameters_digest": case.digest() if case else None,
         "dimension": scene.dimension, "spacing": scene.spacing, "support_radius": scene.support_radius,
         "mass": scene.mass, "n_fluid": scene.n_particles,
         "rho0": p.eos.rho0,
@@ -52,10 +53,11 @@ def scene_dict(scene: Scene, case: Case) -> dict:
                       "walled": [bool(w) for w in scene.container.walled]},
         "end_time": scene.end_time, "cfl": scene.cfl,
         "output_times": _vec(scene.output_times), "observation_times": _vec(times),
+        "frame_times": [0.0, *_vec(times)],  # the frames a program run by sphbench must write
     }
 
 
-def write(scene: Scene, case: Case, out: Path) -> tuple[Path, Path]:
+def write_scene(scene: Scene, out: Path, case: Case | None = None) -> tuple[Path, Path]:
     """``out/scene.json`` and ``out/initial.vtu``, each written atomically."""
     out = store.prepare(out)
     walls = np.empty((0, scene.dimension))

@@ -72,8 +72,12 @@ def _install_hint(ep) -> str | None:
 
 
 def get(name: str) -> type:
-    """The solver class for ``name`` (registry name or ``pkg.module:Class``); imports that
-    solver alone."""
+    """The solver class for ``name`` (registry name, ``pkg.module:Class``, or the path of an
+    external solver's ``.toml`` description); imports that solver alone."""
+    if name.endswith(".toml"):  # a program described by a TOML file (solvers.external)
+        from .external import solver_class
+
+        return solver_class(name)
     if ":" in name:
         entry = _entry(name, name)
     else:
