@@ -1,7 +1,6 @@
 """The HTML report: self-contained, one section per case, every figure with a size in a real browser."""
 
 import re
-import shutil
 import time
 from pathlib import Path
 
@@ -18,7 +17,6 @@ SHORT = {
     "dam_break": ["resolution.particles_across=10", "time.end=0.07", "time.outputs=7"],
     "kernels": [],
 }
-CHROMIUM, DRIVER = shutil.which("chromium"), shutil.which("chromedriver")
 
 
 @pytest.fixture(scope="module")
@@ -50,30 +48,17 @@ def test_cli_report_needs_runs(tmp_path, capsys):
     assert "nothing to report" in capsys.readouterr().err
 
 
-@pytest.mark.skipif(not (CHROMIUM and DRIVER), reason="Debian chromium and chromium-driver are not installed "
-                                                      "(.ci/run installs them with apt-get)")
-def test_page_renders_in_headless_chromium(page, tmp_path):
-    from selenium import webdriver
-    from selenium.webdriver.chrome.service import Service
-
-    opts = webdriver.ChromeOptions()
-    opts.binary_location = CHROMIUM
-    for flag in ("--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                 "--disable-component-update", f"--user-data-dir={tmp_path / 'profile'}", "--window-size=1200,2000"):
-        opts.add_argument(flag)
-    driver = webdriver.Chrome(service=Service(DRIVER), options=opts)
-    try:
-        driver.get(Path(page[0]).as_uri())
-        ids = driver.execute_script("return [...document.querySelectorAll('h2')].map(h => h.id)")
-        assert set(SHORT) <= set(ids)
-        sizes = driver.execute_script(
-            "return [...document.querySelectorAll('figure.fig')].map(f => {const r = f.getBoundingClientRect();"
-            " return [r.width, r.height]})")
-        assert len(sizes) >= 6 and all(w > 50 and h > 50 for w, h in sizes)
-        shot = tmp_path / "report.png"
-        assert driver.save_screenshot(str(shot)) and shot.stat().st_size > 10_000
-    finally:
-        driver.quit()
+def test_page_renders_in_headless_chromium(page, tmp_path, browser):
+    driver = browser
+    driver.get(Path(page[0]).as_uri())
+    ids = driver.execute_script("return [...document.querySelectorAll('h2')].map(h => h.id)")
+    assert set(SHORT) <= set(ids)
+    sizes = driver.execute_script(
+        "return [...document.querySelectorAll('figure.fig')].map(f => {const r = f.getBoundingClientRect();"
+        " return [r.width, r.height]})")
+    assert len(sizes) >= 6 and all(w > 50 and h > 50 for w, h in sizes)
+    shot = tmp_path / "report.png"
+    assert driver.save_screenshot(str(shot)) and shot.stat().st_size > 10_000
 
 
 def test_run_labels_name_the_solver_and_its_method():

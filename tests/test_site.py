@@ -2,7 +2,6 @@
 two commits, every page served with its figures, and a live site that shows a new run."""
 
 import re
-import shutil
 import signal
 import socket
 import subprocess
@@ -16,7 +15,6 @@ from sphbench import case as case_mod, cli, results
 from sphbench.runner import run_case
 
 COLUMN = ["resolution.particles_across=10", "time.end=0.2", "time.outputs=2"]
-CHROMIUM, DRIVER = shutil.which("chromium"), shutil.which("chromedriver")
 
 
 @pytest.fixture(scope="module")
@@ -99,19 +97,9 @@ def test_every_page_is_served_and_nothing_outside(site):
         stop(proc)
 
 
-@pytest.mark.skipif(not (CHROMIUM and DRIVER), reason="Debian chromium and chromium-driver are not installed "
-                                                      "(.ci/run installs them with apt-get)")
-def test_pages_render_with_their_figures_in_headless_chromium(site, tmp_path):
-    from selenium import webdriver
-    from selenium.webdriver.chrome.service import Service
-
-    opts = webdriver.ChromeOptions()
-    opts.binary_location = CHROMIUM
-    for flag in ("--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                 "--disable-component-update", f"--user-data-dir={tmp_path / 'profile'}", "--window-size=1200,2000"):
-        opts.add_argument(flag)
+def test_pages_render_with_their_figures_in_headless_chromium(site, tmp_path, browser):
+    driver = browser
     proc, url = start_server(site)
-    driver = webdriver.Chrome(service=Service(DRIVER), options=opts)
     try:
         driver.get(url + "index.html")
         assert driver.find_element("css selector", "a[href='cases/hydrostatic.html']")
@@ -122,7 +110,6 @@ def test_pages_render_with_their_figures_in_headless_chromium(site, tmp_path):
             " return [r.width, r.height]})")
         assert len(sizes) >= 3 and all(w > 50 and h > 50 for w, h in sizes)
     finally:
-        driver.quit()
         stop(proc)
 
 
