@@ -590,7 +590,7 @@ def _run(args, console: Console) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     from .executor import ExecutorError
-    from .runner import Interrupted, raise_on_sigterm
+    from .runner import Interrupted, handle_signals
     from .store import StoreError
 
     args = _parser().parse_args(argv)
@@ -603,7 +603,7 @@ def main(argv: list[str] | None = None) -> int:
         err.print(f"error: {msg}", markup=False, highlight=False, soft_wrap=True)
         return EXIT_ERROR
 
-    restore = raise_on_sigterm()
+    restore = handle_signals()
     try:
         case_mod.add_case_folders(getattr(args, "cases_dirs", None) or [])
         if args.verb == "list":
@@ -646,8 +646,9 @@ def main(argv: list[str] | None = None) -> int:
 
             try:
                 serve(args.folder, args.port, args.host, args.interval, console)
-            except (KeyboardInterrupt, Interrupted):
-                console.print("stopped", markup=False)
+            except (KeyboardInterrupt, Interrupted):  # a signal before serving began
+                pass
+            console.print("stopped", markup=False)
             return EXIT_OK
         if args.verb == "compare":
             return _compare(args, console)

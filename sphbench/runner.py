@@ -59,17 +59,29 @@ class Interrupted(BaseException):
         self.signum, self.outcome = signum, outcome
 
 
-def raise_on_sigterm():
-    """Make SIGTERM (a CI timeout, a scheduler) end a run like Ctrl-C does, results kept;
-    returns the function that puts the previous handler back."""
-    def handler(signum, frame):
-        raise Interrupted(signum)
+_PENDING: list[int] = []  # signals received; the monitor acts on one that an exception missed
 
-    try:
-        old = signal.signal(signal.SIGTERM, handler)
-    except ValueError:  # not the main thread: signals are not ours to handle
-        return lambda: None
-    return lambda: signal.signal(signal.SIGTERM, old)
+
+def handle_signals():
+    """Make SIGTERM (a CI timeout, a scheduler) and SIGINT end a run as interrupted, results
+    kept; returns the function that puts the previous handlers back. The exception a handler
+    raises can land where Python swallows it (a weakref callback, a __del__), so the signal is
+    also remembered and the next check of the run raises it (``_Monitor``). A SIGINT that the
+    parent ignores (a shell's background job) stays ignored."""
+    def handler(signum, frame):
+        _PENDING.append(signum)
+        raise KeyboardInterrupt if signum == signal.SIGINT else Interrupted(signum)
+
+    _PENDING.clear()
+    restore = []
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        try:
+            if sig == signal.SIGINT and signal.getsignal(sig) is not signal.default_int_handler:
+                continue
+            restore.append((sig, signal.signal(sig, handler)))
+        except ValueError:  # not the main thread: signals are not ours to handle
+            return lambda: None
+    return lambda: [signal.signal(sig, old) for sig, old in restore]
 
 
 DENSITY_RATIO = (0.5, 2.0)  # rho/rho0 outside this is no longer weakly compressible flow
@@ -210,6 +222,8 @@ class _Monitor:
 
     def __call__(self, frame) -> None:
         self.t = frame.time
+        if _PENDING:  # a signal whose exception was swallowed on the way
+            raise Interrupted(_PENDING[-1])
         reason = watchdog(frame, self.scene) or self.at_rest(frame)
         if reason:
             raise SolverBlewUp(reason, frame.time)

@@ -11,6 +11,7 @@ folder only (its handler resolves every path inside it).
 from __future__ import annotations
 
 import functools
+import signal
 import threading
 from http.server import SimpleHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
@@ -41,7 +42,7 @@ def site_for(folder: Path) -> tuple[Path, Path | None]:
 
 
 def serve(folder: Path, port: int = 8000, host: str = "127.0.0.1", interval: float = 2.0, console=None) -> None:
-    """Serve until interrupted (Ctrl-C or SIGTERM), then shut down cleanly."""
+    """Serve until SIGINT (Ctrl-C) or SIGTERM, then shut down cleanly (run in the main thread)."""
     from .report import publish
 
     site, results = site_for(folder)
@@ -70,9 +71,16 @@ def serve(folder: Path, port: int = 8000, host: str = "127.0.0.1", interval: flo
         console.print(f"serving {site} on http://{host}:{server.server_address[1]}/"
                       f"{' (rebuilt as results land in ' + str(results) + ')' if results else ''}; Ctrl-C stops",
                       markup=False)
+    def shut_down(signum, frame):  # from the main thread, which serve_forever holds: ask another thread
+        threading.Thread(target=server.shutdown, daemon=True).start()
+
+    # a handler, not KeyboardInterrupt: an exception can land where Python swallows it
+    previous = {sig: signal.signal(sig, shut_down) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         server.serve_forever(poll_interval=0.2)
     finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
         stop.set()
         server.server_close()
         if watcher:
