@@ -41,15 +41,15 @@ def test_a_killed_worker_has_its_run_rerun(tmp_path):
         while time.monotonic() < deadline and not killed:
             for run in store.runs(out):
                 pid = run._started().get("pid")
-                if pid and pid != os.getpid() and not run.complete:
-                    time.sleep(0.5)
+                stepping = (run.dir / "vtk" / "frame_0002.vtu").exists()
+                if pid and pid != os.getpid() and stepping and not store.read(run.dir).complete:
                     os.kill(pid, signal.SIGKILL)
                     killed.append(run.dir)
                     return
             time.sleep(0.05)
 
     threading.Thread(target=kill_first_worker, daemon=True).start()
-    runs = run_sweep("hydrostatic", [*QUICK, "time.end=1.5,1.6"], out=out, progress=False, workers=2, threads=1)
+    runs = run_sweep("hydrostatic", [*QUICK, "time.end=3.0,3.1"], out=out, progress=False, workers=2, threads=1)
     assert killed, "no run was seen stepping in a worker"
     assert [r.status for r in runs] == ["completed", "completed"]
     assert any("rerun after a worker died" in n for r in runs for n in r.notes)
