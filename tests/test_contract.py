@@ -1,7 +1,6 @@
 """``sphbench check-solver``: a solver that keeps the contract passes every rule; each
 deliberately broken one fails the rule it breaks, and only that rule."""
 
-import numpy as np
 import pytest
 
 from sphbench import cli, contract

@@ -14,7 +14,7 @@ COLUMN = ["--set", "resolution.particles_across=10", "--set", "time.end=0.5", "-
 
 
 def describe(tmp_path, mode="right", **extra):
-    lines = [f'name = "still"', 'version = "0.1"',
+    lines = ['name = "still"', 'version = "0.1"',
              f'command = [{sys.executable!r}, {str(PROGRAM)!r}, "{{scene}}", "{{outdir}}", "{mode}"]',
              *[f"{k} = {v}" for k, v in extra.items()],
              "[capabilities]", "dimension = [2]", 'eos = ["tait"]', 'boundary = ["wall_particles"]',

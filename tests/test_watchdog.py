@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sphbench import case as case_mod
-from sphbench.runner import KineticEnergyWatch, velocity_scale, watchdog
+from sphbench.watchdog import KineticEnergyWatch, velocity_scale, watchdog
 from sphbench.solvers import Frame
 from sphbench.validations import hydrostatic
 

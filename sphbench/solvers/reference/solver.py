@@ -10,7 +10,7 @@ import numpy as np
 from ... import __version__, identity, kernels
 from .neighbors import check_period, table_size
 from ...scene import Scene, wall_lattice
-from ..base import Capabilities, Frame, SolverBlewUp, SolverError, Stats
+from ..base import Capabilities, Frame, SolverBlewUp, Stats
 from . import physics as ph
 
 _LIMITERS = ("acoustic", "force", "viscous", "output")
