@@ -73,5 +73,10 @@ STEPS = 20  # per call, so list rebuilds are amortised over the Verlet skin as i
 @pytest.mark.parametrize("dim,n", SIZES, ids=[f"{d}d-{n // 1000}k" for d, n in SIZES])
 def test_full_steps(benchmark, dim, n):
     s = started(dim, n)
-    benchmark(lambda: s._advance_to(1e9, STEPS, *s._fields(), s.a, s.nbr, s.count, s._lim))
+    s._dt_buf = np.empty(STEPS)  # a run's chunk at 100k particles is 2 steps: the benchmark takes 20
+
+    def steps():  # the solver's state, lists included, carried from call to call as in a run
+        s.t, _, _, s.maxnb, s.nbr, s.count = s._advance_to(1e9, STEPS, *s._fields(), s.a, s.nbr, s.count, s._lim)
+
+    benchmark(steps)
     record(benchmark, s.n_fluid * STEPS)

@@ -140,7 +140,9 @@ class ReferenceSolver:
                           self.period, self.origin, self.mask, self.maxnb)
 
     def _advance_to(self, t_end, max_steps, x, v, vb, wall, rho, p, ids, x_ref, a, nbr, count, lim):
-        return ph.advance_to(self.t, t_end, max_steps, x, v, vb, a, wall, rho, p, ids, nbr, count, x_ref,
+        """At most as many steps as the dt log holds (the compiled loop does not check bounds)."""
+        return ph.advance_to(self.t, t_end, min(max_steps, self._dt_buf.size), x, v, vb, a, wall, rho, p, ids, nbr,
+                             count, x_ref,
                              self.fp, self.ip, self.gravity, self.body, self.lo, self.hi, self.walled,
                              self.period, self.origin, self.mask, self.maxnb, self._dt_buf, lim)
 
