@@ -273,6 +273,8 @@ def run_case(case: Case, solver_name: str = "reference", out: Path = Path("repor
         bar.close()
         if hasattr(solver, "close"):  # a solver that runs a process stops it, whatever ended the run
             solver.close()
+        if hasattr(solver, "keep"):  # and may keep its own logs beside the results
+            solver.keep(run_dir)
     with _signals_held():
         outcome = _finish(case, solver, ident, status, observer, frame, n, scene, wall0, run_dir)
     if interrupted is not None:

@@ -50,6 +50,8 @@ def test_a_failing_program_is_a_failed_verdict(tmp_path, capsys, mode, extra, wo
     assert code == 2 and words in out
     r, = store.runs(tmp_path / "out")
     assert r.status.startswith("failed: solver 'still'")
+    if mode == "crash":
+        assert "out of luck" in (r.dir / "solver-stderr.txt").read_text()
 
 
 def test_a_missing_program_is_one_line(tmp_path, capsys):

@@ -26,8 +26,8 @@ Placeholders: ``{scene}`` (scene.json), ``{initial}`` (initial.vtu), ``{outdir}`
 writes frames), ``{end_time}`` (s). The program must write a frame at every time of
 ``frame_times`` in scene.json (t = 0, then the observation times). A missing program, a non-zero exit, the timeout or a
 run that ends without the frames asked for is ``failed: …``; a blow-up the watchdog sees
-stops the process and is ``unstable: …``. Its stderr's last lines are kept in the run's
-work folder and quoted in the failure.
+stops the process and is ``unstable: …``. Its stderr is kept in the run folder
+(``solver-stderr.txt``) and its last lines are quoted in a failure.
 """
 
 from __future__ import annotations
@@ -184,6 +184,11 @@ class ExternalSolver:
 
     def stats(self) -> Stats:
         return self._stats
+
+    def keep(self, run_dir: Path) -> None:
+        """The program's stderr beside the results (``solver-stderr.txt``)."""
+        if getattr(self, "stderr_path", None) is not None and self.stderr_path.is_file():
+            shutil.copyfile(self.stderr_path, Path(run_dir) / "solver-stderr.txt")
 
     def close(self) -> None:
         """Stop the program if it still runs (a blow-up, an interrupt, a failure)."""
