@@ -75,7 +75,9 @@ class SplishSplashSolver:
         self.base = None
 
     def version(self) -> str:
-        return f"pysplishsplash 2.19.0 {self.method}"
+        """Its identity includes the OpenMP thread count: SPlisHSPlasH is bitwise reproducible on
+        one thread, not on two, so runs on other thread counts are not the same computation."""
+        return f"pysplishsplash 2.19.0 {self.method} threads={self._stats.threads}"
 
     def _scene_json(self, scene: Scene) -> dict:
         r = 0.5 * scene.spacing
