@@ -92,7 +92,7 @@ def baseline_run(folder: Path, attrs: dict) -> store.StoredRun | None:
 def verdict(run: store.StoredRun, case: Case, baseline: Path | None = None) -> CaseVerdict:
     """Gate verdicts of one stored run under ``case``'s gates (and against ``baseline``)."""
     v = CaseVerdict(run.case, run.solver, run.status, run.dir,
-                    overrides=[k for k in case.gate_overrides])
+                    overrides=list(case.gate_overrides))
     if not v.completed:
         return v
     with xr.open_dataset(run.results) as ds:

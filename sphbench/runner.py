@@ -192,18 +192,19 @@ def identify(case: Case, solver_name: str) -> tuple[object, dict]:
     """The solver instance for ``case`` and the run's identity (solver, identity, options,
     kind identity, run key); raises CaseError/SolverError before anything runs."""
     kind = get_kind(case.kind)
-    kind_identity = getattr(kind, "IDENTITY", None) or identity.kind(kind.__file__)
     if not getattr(kind, "SIMULATES", True):
-        solver, name, version = None, NO_SOLVER, "-"
-        options = {}
-    else:
-        (solver, options), name = solvers.create(solver_name, case["solver"]), solver_name
-        if solver_name.endswith(".toml"):  # a described program: stored under the name it declares
-            name = solver.name
-        version = solver.version()
-    return solver, {"solver": name, "solver_identity": version, "solver_options": options,
-                    "kind_identity": kind_identity,
-                    "run_key": store.run_key(case.digest(), kind_identity, name, version)}
+        return None, _identity(case, kind, NO_SOLVER, "-", {})
+    (solver, options), name = solvers.create(solver_name, case["solver"]), solver_name
+    if solver_name.endswith(".toml"):  # a described program: stored under the name it declares
+        name = solver.name
+    return solver, _identity(case, kind, name, solver.version(), options)
+
+
+def _identity(case: Case, kind, solver: str, solver_identity: str, options: dict) -> dict:
+    kind_identity = getattr(kind, "IDENTITY", None) or identity.kind(kind.__file__)
+    return {"solver": solver, "solver_identity": solver_identity, "solver_options": options,
+            "kind_identity": kind_identity,
+            "run_key": store.run_key(case.digest(), kind_identity, solver, solver_identity)}
 
 
 def run_or_reuse(case: Case, solver_name: str = "reference", out: Path = Path("reports"), force: bool = False,
@@ -328,7 +329,8 @@ def evaluate_frames(case: Case, path: Path, out: Path = Path("reports"), solver_
                     dt: float | None = None, renames: dict | None = None) -> RunOutcome:
     """Validate frames written by any program (``sphbench evaluate``): the case's observer sees
     every frame in time order, and results.nc, gate verdicts and status are written as for a
-    run. Frames that cannot be used end it as ``failed: …``."""
+    run. Frames that cannot be used end it as ``failed: …``, frames the watchdog rejects as
+    ``unstable: …``."""
     from . import scenefile
     from .vtk import FrameError
 
@@ -338,19 +340,19 @@ def evaluate_frames(case: Case, path: Path, out: Path = Path("reports"), solver_
     wall0 = time.perf_counter()
     scene = kind.build_scene(case)
     status, observer, frames = "completed", kind.Observer(case, scene), []
+    at_rest = KineticEnergyWatch(scene)
     try:
         frames = scenefile.frames(path, scene, dt, renames)
-        for f in frames:
-            if not all(np.all(np.isfinite(a)) for a in (f.positions, f.velocities, f.density, f.pressure)):
-                raise FrameError(f"frame at t = {f.time:g} s has non-finite values")
+        for f in frames:  # the verdicts of a run: a blown-up frame is unstable, not observed
+            reason = watchdog(f, scene) or at_rest(f)
+            if reason:
+                status = f"unstable: {reason} at t = {f.time:.6g} s"
+                break
             observer.observe(f)
     except FrameError as e:
         status = f"failed: {e}"
-    kind_identity = getattr(kind, "IDENTITY", None) or identity.kind(kind.__file__)
     solver_identity = f"frames {scenefile.frames_digest(path)}" if Path(path).exists() else "frames -"
-    ident = {"solver": solver_name, "solver_identity": solver_identity, "solver_options": {},
-             "kind_identity": kind_identity,
-             "run_key": store.run_key(case.digest(), kind_identity, solver_name, solver_identity)}
+    ident = _identity(case, kind, solver_name, solver_identity, {})
     run_dir = store.new_run(out, case.name, solver_name, ident["run_key"], {"tags": case.tags, "frames": str(path)})
     evaluation = observer.result() if observer.times else None
     gate_results = gates_mod.evaluate(case["gates"], evaluation.metrics if evaluation else {}, case.gate_overridden)

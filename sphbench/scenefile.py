@@ -77,11 +77,13 @@ def write_scene(scene: Scene, out: Path, case: Case | None = None) -> tuple[Path
     return store.write_text_atomic(json.dumps(scene_dict(scene, case), indent=1) + "\n", out / "scene.json"), initial
 
 
-def frames(path: Path, scene: Scene, dt: float | None = None, renames: dict | None = None) -> list[Frame]:
-    """The fluid frames in ``path``, checked against the scene: particle count, finite values."""
+def frames(path: Path, scene: Scene, dt: float | None = None, renames: dict | None = None,
+           start: int = 0) -> list[Frame]:
+    """The fluid frames in ``path`` (from entry ``start`` of the series on), checked against
+    the scene: particle count and velocity components."""
     d = scene.dimension
     out = []
-    for t, mesh, f in read_series(path, dt, renames):
+    for t, mesh, f in read_series(path, dt, renames, start):
         fluid = np.ones(len(mesh.points), bool) if "kind" not in f else np.asarray(f["kind"]).ravel() == 0
         if fluid.sum() != scene.n_particles:
             raise FrameError(f"frame at t = {t:g} s has {int(fluid.sum())} fluid particles; the scene has "

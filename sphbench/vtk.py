@@ -86,10 +86,10 @@ def _time_of(mesh, path: Path, dt: float | None) -> float:
                      "from the number in the file name")
 
 
-def read_series(path: Path, dt: float | None = None, renames: dict[str, str] | None = None):
+def read_series(path: Path, dt: float | None = None, renames: dict[str, str] | None = None, start: int = 0):
     """(time, mesh, fields) of every frame, in time order. ``path`` is a .pvd or a folder of
     .vtu / .vtp / legacy .vtk files; ``renames`` maps our names (velocity, density,
-    pressure, kind) to the file's."""
+    pressure, kind) to the file's; ``start`` skips the series' first entries (already read)."""
     path = Path(path)
     if path.is_file() and path.suffix == ".pvd":
         entries = _pvd_entries(path)
@@ -100,6 +100,7 @@ def read_series(path: Path, dt: float | None = None, renames: dict[str, str] | N
         raise FrameError(f"{path}: expected a .pvd file or a folder of .vtu / .vtp / .vtk files")
     if not entries:
         raise FrameError(f"{path}: no frames")
+    entries = entries[start:]
     names = {"velocity": "velocity", "density": "density", "pressure": "pressure", "kind": "kind", **(renames or {})}
     frames = []
     for t, f in entries:

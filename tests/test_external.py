@@ -39,6 +39,7 @@ def test_a_described_program_runs_the_same_validation(tmp_path, capsys):
     assert r.solver == "still" and r.dir.parent.name == "still" and r.attrs["solver_version"] == "0.1"
     with xr.open_dataset(r.results) as ds:
         assert float(ds["pressure_rel_l2"]) < 1e-3 and ds["time"].size == 6
+        assert int(ds.attrs["steps"]) == 6  # each frame read once, however often the folder was looked at
 
 
 @pytest.mark.parametrize("mode,extra,words", [

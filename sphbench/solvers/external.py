@@ -135,12 +135,12 @@ class ExternalSolver:
             "frames", "series.pvd") else self.outdir
         if not target.exists():
             return
-        try:
-            frames = scenefile.frames(target, self.scene, renames=self.description.get("fields"))
+        try:  # the frames not read yet: a long run is not reread at every look
+            frames = scenefile.frames(target, self.scene, renames=self.description.get("fields"), start=len(self.frames))
         except FrameError:
-            return  # a frame being written: look again
+            return  # a frame being written, or none new: look again
         scales = self.description.get("scales", {})
-        for f in frames[len(self.frames):]:
+        for f in frames:
             for field, factor in scales.items():
                 setattr(f, field, getattr(f, field) * float(factor))
             self.frames.append(f)
