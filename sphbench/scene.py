@@ -110,6 +110,8 @@ class Scene:
             req["body_force"] = True
         if p.density.kind != "summation":  # solvers that declare nothing sum density
             req["density"] = p.density.kind
+        pair = (p.kernels["density"], p.kernels["pressure"])
+        req["kernels"] = pair[0] if pair[0] == pair[1] else f"{pair[0]} (density) with {pair[1]} (pressure)"
         return req
 
 

@@ -1,5 +1,7 @@
 """``sphbench sweep``: the product of listed override values, each run stored as usual,
-then every metric against particle spacing with the fitted order of convergence.
+then every metric against particle spacing with the fitted order of convergence; with
+several solvers (``--solver reference,pysph[scheme=edac]``) every combination runs on each of
+them, one after the other in this order, for a side-by-side table of errors and costs.
 
 A run already in the results folder with the same run key (``sphbench.store``) and a
 deterministic verdict (completed or unstable) is reused instead of rerun (``force`` reruns).
@@ -20,11 +22,8 @@ from .case import CaseError, parse_override
 SPACING_KEY = "resolution.particles_across"
 
 
-def split_values(text: str) -> tuple[str, list]:
-    """``key=v1,v2,...`` -> (key, [values]); commas inside [] or quotes do not split."""
-    key, sep, rest = text.partition("=")
-    if not sep:
-        raise CaseError(f"--set {text!r}: expected dotted.key=value[,value...]")
+def _split_top(rest: str) -> list[str]:
+    """``rest`` split at commas outside [] and quotes."""
     parts, depth, quote, cur = [], 0, None, ""
     for ch in rest:
         if quote:
@@ -41,7 +40,51 @@ def split_values(text: str) -> tuple[str, list]:
             continue
         cur += ch
     parts.append(cur)
-    return key.strip(), [parse_override(f"{key}={p}")[1] for p in parts]
+    return parts
+
+
+def split_values(text: str) -> tuple[str, list]:
+    """``key=v1,v2,...`` -> (key, [values]); commas inside [] or quotes do not split."""
+    key, sep, rest = text.partition("=")
+    if not sep:
+        raise CaseError(f"--set {text!r}: expected dotted.key=value[,value...]")
+    return key.strip(), [parse_override(f"{key}={p}")[1] for p in _split_top(rest)]
+
+
+@dataclass(frozen=True)
+class SolverSpec:
+    """One solver of a sweep: its name and the ``[solver]`` options written after it in brackets."""
+
+    label: str
+    name: str
+    options: tuple  # ((key, value), ...) as solver.<key> overrides
+
+    def overrides(self) -> dict:
+        return {f"solver.{k}": v for k, v in self.options}
+
+
+def split_solvers(text: str) -> list[SolverSpec]:
+    """``reference,pysph[scheme=edac; ...]`` -> specs; options inside brackets are ``key=value``
+    (TOML values) separated by ``;``."""
+    specs = []
+    for part in _split_top(text):
+        part = part.strip()
+        name, bracket, opts = part.partition("[")
+        if not name or (bracket and not opts.endswith("]")):
+            raise CaseError(f"--solver {text!r}: expected NAME or NAME[key=value; ...], got {part!r}")
+        options = []
+        for item in filter(None, (o.strip() for o in opts[:-1].split(";"))) if bracket else ():
+            key, value = parse_override(item)
+            options.append((key, value))
+        specs.append(SolverSpec(part, name.strip(), tuple(options)))
+    labels = [s.label for s in specs]
+    if len(set(labels)) != len(labels):
+        raise CaseError(f"--solver {text!r} names a solver twice")
+    return specs
+
+
+COST_KEYS = ("wall_time_s", "compile_s", "stepping_s", "steps", "n_particles", "particle_steps_per_s",
+             "simulated_s", "threads")
 
 
 @dataclass
@@ -54,32 +97,62 @@ class SweepRun:
     reused: bool
     path: Path | None
     notes: tuple = ()  # e.g. rerun after a worker died
+    solver: str = "reference"  # the label of its solver spec
+    cost: dict = None  # COST_KEYS from results.nc
+
+    def __post_init__(self):
+        self.cost = self.cost or {}
 
 
-def _from_done(done: executor.Done, overrides: dict) -> SweepRun:
+def _from_done(done: executor.Done, overrides: dict, solver: str) -> SweepRun:
     if done.run_dir is None:  # the task itself failed on Dask
-        return SweepRun(overrides, np.nan, done.status, {}, np.nan, False, None, tuple(done.notes))
+        return SweepRun(overrides, np.nan, done.status, {}, np.nan, False, None, tuple(done.notes), solver)
     run = store.read(done.run_dir)
     ds = run.open()
     metrics = {k: float(v.item()) for k, v in ds.data_vars.items() if v.attrs.get("role") == "metric"}
+    cost = {k: float(ds.attrs.get(k, np.nan)) for k in COST_KEYS}
     return SweepRun(overrides, float(ds.attrs.get("spacing_m", np.nan)), ds.attrs["status"], metrics,
-                    float(ds.attrs["wall_time_s"]), done.reused, run.results, tuple(done.notes))
+                    float(ds.attrs["wall_time_s"]), done.reused, run.results, tuple(done.notes), solver, cost)
 
 
 def run_sweep(name: str, sets: list[str], solver: str = "reference", out: Path = Path("reports"),
               force: bool = False, console=None, progress: bool = True, workers: int | None = None,
               scheduler: str | None = None, threads: int | None = None, **budget) -> list[SweepRun]:
-    """Run (or reuse, by run key) every combination, serially or on Dask (``executor``);
-    ``budget`` is passed to ``run_case``. Every case is loaded (validated) before any runs."""
+    """Run (or reuse, by run key) every combination on every solver of ``solver`` (one name, or
+    several: ``split_solvers``), serially or on Dask (``executor``); ``budget`` is passed to
+    ``run_case``. Every case is loaded (validated) before any runs; a combination a solver
+    cannot model is not run and comes back ``refused: <what is missing>``."""
+    specs = split_solvers(solver)
     axes = [split_values(s) for s in sets]
     combos = [{k: v for (k, _), v in zip(axes, combo)} for combo in itertools.product(*[vals for _, vals in axes])]
-    for overrides in combos:
-        case_mod.load(name, overrides)
+    jobs, refused = [], {}
+    for combo in combos:
+        for spec in specs:
+            why = _refusal(case_mod.load(name, {**combo, **spec.overrides()}), spec.name)
+            if why:
+                refused[(spec.label, tuple(combo.items()))] = why
+            jobs.append((spec, combo))
     out = store.prepare(out).resolve()  # workers may run elsewhere: an absolute, shared folder
-    tasks = [executor.Task(name, tuple(o.items()), solver, str(out), force, tuple(budget.items()), threads,
-                           case_mod.added_folders()) for o in combos]
-    done = executor.execute(tasks, workers, scheduler, console, progress)
-    return [_from_done(d, o) for d, o in zip(done, combos)]
+    todo = [(spec, o) for spec, o in jobs if (spec.label, tuple(o.items())) not in refused]
+    tasks = [executor.Task(name, tuple({**o, **spec.overrides()}.items()), spec.name, str(out), force,
+                           tuple(budget.items()), threads, case_mod.added_folders()) for spec, o in todo]
+    done = dict(zip(((s.label, tuple(o.items())) for s, o in todo), executor.execute(tasks, workers, scheduler,
+                                                                                     console, progress)))
+    return [_from_done(done[key], o, spec.label) if key not in refused
+            else SweepRun(o, np.nan, f"refused: {refused[key]}", {}, np.nan, False, None, (), spec.label)
+            for spec, o in jobs for key in [(spec.label, tuple(o.items()))]]
+
+
+def _refusal(case, solver_name: str) -> str:
+    """Why ``solver_name`` cannot run ``case`` (its capabilities against the scene), or "";
+    an unknown solver or option raises SolverError here, before any run."""
+    from . import kinds, solvers
+
+    solver, _ = solvers.create(solver_name, case["solver"])
+    kind = kinds.get(case.kind)
+    if not getattr(kind, "SIMULATES", True):
+        return ""
+    return "; ".join(solver.capabilities.missing(kind.build_scene(case).requirements()))
 
 
 def fitted_order(spacing, error) -> float:
@@ -95,7 +168,7 @@ def orders(runs: list[SweepRun]) -> list[tuple[dict, str, float]]:
     """(other settings, metric, order) for every group of runs that differ only in resolution."""
     groups: dict[tuple, list[SweepRun]] = {}
     for r in (r for r in runs if r.status == "completed"):
-        key = tuple((k, str(v)) for k, v in r.overrides.items() if k != SPACING_KEY)
+        key = (("solver", r.solver),) + tuple((k, str(v)) for k, v in r.overrides.items() if k != SPACING_KEY)
         groups.setdefault(key, []).append(r)
     out = []
     for key, members in groups.items():

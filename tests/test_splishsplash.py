@@ -1,13 +1,13 @@
 """The SPlisHSPlasH adapter, where the extra is installed (.ci/run installs it)."""
 
 import importlib.util
-import runpy
 
 import numpy as np
 import pytest
 
 from sphbench import case as case_mod, solvers
 from sphbench.runner import run_case
+from sphbench.sweep import run_sweep
 from sphbench.solvers import SolverError
 
 pytestmark = pytest.mark.skipif(importlib.util.find_spec("pysplishsplash") is None,
@@ -99,27 +99,33 @@ def test_viscosity_follows_the_scene():
     assert SplishSplashSolver().shear_viscosity(col) == pytest.approx(1e-3)
 
 
-def test_side_by_side_runs_every_solver_through_the_same_validation(tmp_path):
-    """scripts/side_by_side.py at its smallest sizes: seven runs and one refusal (splash cannot
-    ramp gravity in), one process, all completed, the same metric from the same validation for
-    each solver, errors within loose bounds."""
-    from pathlib import Path
+SIDE_BY_SIDE = "reference,splishsplash[method='wcsph'],splishsplash[method='dfsph'],splishsplash-cli"
 
-    from rich.console import Console
-    script = runpy.run_path(str(Path(__file__).parents[1] / "scripts" / "side_by_side.py"))
-    rows = script["side_by_side"](10, 6, tmp_path, Console(quiet=True))
-    assert [(r[0], r[1]) for r in rows] == [(c, s) for c in ("hydrostatic", "dam_break")
-                                            for s in ("reference", "splishsplash wcsph", "splishsplash dfsph",
-                                                      "splishsplash-cli")]
-    for name, label, metric, value, outcome in rows:
-        if (name, label) == ("hydrostatic", "splishsplash-cli"):
-            assert "gravity ramp" in outcome
-            continue
-        assert outcome.completed, (name, label, outcome.status)
-        assert value < (0.3 if name == "hydrostatic" else 0.2), (name, label, value)  # 10 / 6 across
-        same_scene = rows[0 if name == "hydrostatic" else 4][4]
-        assert outcome.cost["n_particles"] == same_scene.cost["n_particles"]
-        assert outcome.cost["steps"] > 0 or label == "splishsplash-cli"
+
+def test_side_by_side_runs_every_solver_through_the_same_validation(tmp_path):
+    """``sweep --solver reference,splishsplash[...],...`` at small sizes, as the README's 3D table
+    (h/dx = 2 for every solver): seven runs and one refusal (splash cannot ramp gravity in), one
+    after the other, the same metric from the same validation for each, errors within loose bounds."""
+    same = ["dimension=3", "resolution.support_ratio=2.0"]
+    for name, across, metric, bound in (("hydrostatic", 10, "pressure_rel_l2", 0.3),
+                                        ("dam_break", 6, "front_rel_error_mm", 0.2)):
+        runs = run_sweep(name, same + [f"resolution.particles_across={across}"], SIDE_BY_SIDE, tmp_path,
+                         progress=False)
+        assert [r.solver for r in runs] == split_labels(SIDE_BY_SIDE)
+        for r in runs:
+            if (name, r.solver) == ("hydrostatic", "splishsplash-cli"):
+                assert r.status.startswith("refused") and "gravity ramp" in r.status
+                continue
+            assert r.status == "completed", (name, r.solver, r.status)
+            assert r.metrics[metric] < bound, (name, r.solver, r.metrics[metric])
+            assert r.cost["n_particles"] == runs[0].cost["n_particles"]  # the same scene
+            assert r.cost["steps"] > 0 or r.solver == "splishsplash-cli"
+
+
+def split_labels(text):
+    from sphbench.sweep import split_solvers
+
+    return [s.label for s in split_solvers(text)]
 
 
 DAM = ["dimension=3", "resolution.particles_across=8"]

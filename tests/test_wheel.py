@@ -50,13 +50,15 @@ def test_the_wheel_carries_every_standard_case(installed):
 
 def test_the_wheel_carries_the_shipped_program_description(installed):
     """``splishsplash-cli`` is in the wheel; without the extra (not installed here) it is listed
-    as unavailable, with the way to install what it needs."""
+    as unavailable, with the way to install what it needs; so is the PySPH adapter."""
     bin_, work, _ = installed
     out = subprocess.run([str(bin_ / "sphbench"), "list", "solvers"], capture_output=True, text=True, cwd=work,
                          env={**os.environ, "COLUMNS": "1000"})  # one table row per line
     assert out.returncode == 0, out.stderr
     line, = (row for row in out.stdout.splitlines() if "splishsplash-cli" in row)
     assert "splishsplash-cli" in line and "needs program 'splash'" in line and "sphbench[splishsplash]" in line
+    line, = (row for row in out.stdout.splitlines() if row.split()[1:2] == ["pysph"])
+    assert "unavailable" in line and "sphbench[pysph]" in line
 
 
 def test_runs_from_a_temporary_folder(installed, tmp_path):

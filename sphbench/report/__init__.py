@@ -208,8 +208,8 @@ def _across_runs(runs: list[Run]) -> str:
         if np.unique(dx).size >= 2:
             conv[label] = (dx, err, fitted_order(dx, err))
     # stepping time, compile apart: the front compares solvers, not JIT caches
-    points = [(float(r.ds[metric]), float(r.ds.attrs.get("stepping_s") or r.ds.attrs["wall_time_s"]), r.label())
-              for r in ok if metric in r.ds]
+    points = [(float(r.ds[metric]), float(r.ds.attrs.get("stepping_s") or r.ds.attrs["wall_time_s"]), r.label(),
+               r.ds.attrs["solver"]) for r in ok if metric in r.ds]
     figs = [figures.convergence(conv, metric)] if conv else []
     if len([p for p in points if p[0] > 0]) >= 2:
         figs.append(figures.pareto([p for p in points if p[0] > 0], metric))

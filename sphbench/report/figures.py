@@ -162,13 +162,16 @@ def history(points: list[tuple[str, float, str]], metric: str, bound: dict | Non
     return _svg(fig)
 
 
-def pareto(points: list[tuple[float, float, str]], metric: str) -> str:
-    """points: (error, stepping time, label); the Pareto front (no point both faster and more accurate) is drawn."""
+def pareto(points: list[tuple[float, float, str, str]], metric: str) -> str:
+    """points: (error, stepping time, label, solver), one colour per solver; the Pareto front
+    (no point both faster and more accurate) is drawn."""
     fig, ax = _axes(f"{metric} (1)", "stepping time (s, compile apart)", "stepping time against error")
     err = np.array([p[0] for p in points])
     wall = np.array([p[1] for p in points])
-    ax.loglog(err, wall, "o", color="tab:blue")
-    for e, w, label in points:
+    for k, solver in enumerate(dict.fromkeys(p[3] for p in points)):
+        mine = np.array([p[3] == solver for p in points])
+        ax.loglog(err[mine], wall[mine], "o", color=f"C{k}", label=solver)
+    for e, w, label, _ in points:
         ax.annotate(label, (e, w), fontsize=6, xytext=(3, 3), textcoords="offset points")
     front = [k for k in range(len(points))
              if not np.any((err <= err[k]) & (wall <= wall[k]) & ((err < err[k]) | (wall < wall[k])))]

@@ -36,6 +36,7 @@ class Capabilities:
     viscosity: frozenset = frozenset()
     pressure_gradient: frozenset = frozenset()
     density: frozenset = frozenset({"summation"})
+    kernels: frozenset | None = None  # None: any (the solver takes the scene's, or uses its own)
     periodic: bool = False
     gravity_ramp: bool = False
     body_force: bool = False
@@ -45,6 +46,8 @@ class Capabilities:
         out = []
         for key, value in requirements.items():
             have = getattr(self, key, None)
+            if key == "kernels" and have is None:
+                continue
             if isinstance(have, bool):
                 if value and not have:
                     out.append(f"{key.replace('_', ' ')} is not supported")
@@ -55,7 +58,7 @@ class Capabilities:
 
     def describe(self) -> str:
         parts = [f"{'/'.join(map(str, sorted(self.dimension)))}D"]
-        for key in ("eos", "boundary", "viscosity", "pressure_gradient", "density"):
+        for key in ("eos", "boundary", "viscosity", "pressure_gradient", "density", "kernels"):
             vals = getattr(self, key)
             if vals:
                 parts.append(f"{key.replace('_', ' ')}: {', '.join(sorted(vals))}")
