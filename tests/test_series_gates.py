@@ -78,19 +78,6 @@ def test_a_malformed_series_gate_is_refused(spec, words):
         validate("x", spec)
 
 
-NOISY = '''
-import numpy as np
-from sphbench.solvers.reference import ReferenceSolver
-
-
-class NoisyPressure(ReferenceSolver):
-    """Reports pressure with 20 % random noise from frame to frame (seeded by the time); its flow
-    is the reference's."""
-    def frame(self):
-        f = super().frame()
-        f.pressure = f.pressure * (1.0 + 0.2 * np.random.default_rng(int(round(f.time * 1e6))).standard_normal())
-        return f
-'''
 WALL = ["--set", "resolution.particles_across=12"]
 SCALAR: dict = {}
 
@@ -101,7 +88,7 @@ def series_verdicts(capsys, *args):
     return code, {ln.split()[2]: ln.split()[-3] for ln in out.splitlines() if " series " in ln}, out
 
 
-def test_recorded_baseline_passes_the_solver_and_fails_a_noisier_sensor(tmp_path, capsys, monkeypatch):
+def test_recorded_baseline_passes_the_solver_and_fails_a_noisier_sensor(tmp_path, capsys):
     """baseline record, then gate --baseline: the unchanged solver passes every series gate; a
     sensor 20 % noisier fails the noise check, naming the time, while the scalar sensor_mae
     (on the filtered series) moves by less than 10 %."""
@@ -115,9 +102,7 @@ def test_recorded_baseline_passes_the_solver_and_fails_a_noisier_sensor(tmp_path
     from sphbench.report import build
     page = build(tmp_path / "a", baseline=tmp_path / "bl").read_text()
     assert page.count("series gate: ") == 3  # each gated series over its band
-    (tmp_path / "noisy_solver.py").write_text(NOISY)
-    monkeypatch.syspath_prepend(str(tmp_path))
-    _, wrong, out = series_verdicts(capsys, "--solver", "noisy_solver:NoisyPressure", "--baseline-solver", "reference",
+    _, wrong, out = series_verdicts(capsys, "--set", "solver.pressure_noise=0.2",  # the option made for this test
                                     "--baseline", str(tmp_path / "bl"), "--out", str(tmp_path / "b"))
     assert wrong["sensor_noise"] == "FAIL", out
     failing = next(ln for ln in out.splitlines() if "sensor_noise" in ln)
