@@ -1,22 +1,26 @@
 """Speed of the reference solver's compiled parts (``make bench``; not part of ``make test``).
 
-Neighbour search, one density + force pass, and full steps, at 10k and 100k particles in
-2D and 3D (a fluid block at rest on Adami wall particles). ``extra_info`` records
-particle-steps (or particle-passes) per second and the thread count; compare ratios from
-one run, the machine is shared.
+What a run executes, timed on its own: the list rebuild (``physics.rebuild``: bucket sort,
+neighbour search from the fluid side, transpose to the walls), one density + force pass, and
+full steps, at 1e4, 1e5 and 1e6 particles in 2D and 3D (a fluid block at rest on Adami wall
+particles), full steps on 1 and 2 threads. ``extra_info`` records particle-steps (or
+particle-passes) per second, fluid particles, the thread count, and the bytes per particle
+the solver's state holds (particle arrays and neighbour lists). Compare ratios from one run:
+the machine is shared.
 """
 
 import numba
 import numpy as np
 import pytest
 
-from sphbench.solvers.reference.neighbors import CellList
 from sphbench.scene import EOS, Boundary, Physics, Scene, lattice
 from sphbench.sdf import BoxContainer
 from sphbench.solvers.reference import ReferenceSolver
 from sphbench.solvers.reference import physics as ph
 
-SIZES = [(2, 10_000), (2, 100_000), (3, 10_000), (3, 100_000)]
+SIZES = [(2, 10_000), (2, 100_000), (2, 1_000_000), (3, 10_000), (3, 100_000), (3, 1_000_000)]
+IDS = [f"{d}d-{n // 1000}k" for d, n in SIZES]
+STEPS = 20  # per call, so list rebuilds are amortised over the Verlet skin as in a run
 
 
 def block_scene(dim: int, n: int) -> Scene:
@@ -39,21 +43,39 @@ def started(dim, n):
     return s
 
 
-def record(benchmark, n):
-    """n: particle-steps (or particle-passes) per call."""
-    benchmark.extra_info["particles_per_call"] = n
-    benchmark.extra_info["threads"] = numba.get_num_threads()
-    benchmark.extra_info["particle_steps_per_s"] = n / benchmark.stats.stats.mean
+def state_bytes(s) -> int:
+    return sum(a.nbytes for a in (*s._fields(), s.a, s.drho, s.nbr, s.count))
 
 
-@pytest.mark.parametrize("dim,n", SIZES, ids=[f"{d}d-{n // 1000}k" for d, n in SIZES])
-def test_neighbor_search(benchmark, dim, n):
+def record(benchmark, s, per_call):
+    """per_call: particle-steps (or particle-passes) per call."""
+    benchmark.extra_info.update({
+        "fluid_particles": s.n_fluid, "particles": int(s.x.shape[0]), "threads": numba.get_num_threads(),
+        "particle_steps_per_s": per_call / benchmark.stats.stats.mean,
+        "state_bytes_per_particle": state_bytes(s) / s.x.shape[0]})
+
+
+def timed(benchmark, n, fn):
+    """Large sizes take seconds per call: a fixed few rounds instead of pytest-benchmark's calibration."""
+    if n >= 1_000_000:
+        benchmark.pedantic(fn, rounds=3, iterations=1, warmup_rounds=1)
+    else:
+        benchmark(fn)
+
+
+@pytest.mark.parametrize("dim,n", SIZES, ids=IDS)
+def test_list_rebuild(benchmark, dim, n):
     s = started(dim, n)
-    benchmark(lambda: CellList(s.x, s.fp[ph.H] * (1 + ph.SKIN)).neighbors())
-    record(benchmark, s.x.shape[0])
+    state = [a.copy() for a in (s.x, s.v, s.rho, s.ids, s.wall)]
+
+    def rebuild():  # on the state as a run leaves it (already in bucket order)
+        ph.rebuild(*state[:4], state[4], s.fp, s.period, s.origin, s.mask, s.maxnb)
+
+    timed(benchmark, n, rebuild)
+    record(benchmark, s, s.x.shape[0])
 
 
-@pytest.mark.parametrize("dim,n", SIZES, ids=[f"{d}d-{n // 1000}k" for d, n in SIZES])
+@pytest.mark.parametrize("dim,n", SIZES, ids=IDS)
 def test_density_and_force_pass(benchmark, dim, n):
     s = started(dim, n)
     nbr, count = s.nbr, s.count
@@ -63,20 +85,26 @@ def test_density_and_force_pass(benchmark, dim, n):
         ph.force_pass(0.0, s.x, s.v, s.vb, s.wall, s.rho, s.p, nbr, count, s.period, s.fp, s.ip, s.gravity,
                       s.body, s.lo, s.hi, s.walled, s.a, s.drho)
 
-    benchmark(passes)
-    record(benchmark, s.n_fluid)
+    timed(benchmark, n, passes)
+    record(benchmark, s, s.n_fluid)
 
 
-STEPS = 20  # per call, so list rebuilds are amortised over the Verlet skin as in a run
+@pytest.mark.parametrize("threads", [1, 2])
+@pytest.mark.parametrize("dim,n", SIZES, ids=IDS)
+def test_full_steps(benchmark, dim, n, threads):
+    if threads > numba.config.NUMBA_NUM_THREADS:
+        pytest.skip(f"this machine has {numba.config.NUMBA_NUM_THREADS} cores")
+    before = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        s = started(dim, n)
+        s._dt_buf = np.empty(STEPS)  # a run's chunk at 100k particles is 2 steps: the benchmark takes 20
 
+        def steps():  # the solver's state, lists included, carried from call to call as in a run
+            s.t, _, _, s.maxnb, s.nbr, s.count = s._advance_to(1e9, STEPS, *s._fields(), s.a, s.nbr, s.count,
+                                                               s._lim)
 
-@pytest.mark.parametrize("dim,n", SIZES, ids=[f"{d}d-{n // 1000}k" for d, n in SIZES])
-def test_full_steps(benchmark, dim, n):
-    s = started(dim, n)
-    s._dt_buf = np.empty(STEPS)  # a run's chunk at 100k particles is 2 steps: the benchmark takes 20
-
-    def steps():  # the solver's state, lists included, carried from call to call as in a run
-        s.t, _, _, s.maxnb, s.nbr, s.count = s._advance_to(1e9, STEPS, *s._fields(), s.a, s.nbr, s.count, s._lim)
-
-    benchmark(steps)
-    record(benchmark, s.n_fluid * STEPS)
+        timed(benchmark, n, steps)
+        record(benchmark, s, s.n_fluid * STEPS)
+    finally:
+        numba.set_num_threads(before)

@@ -96,6 +96,21 @@ def min_image(d, period_k):
 
 
 @njit(cache=True, inline="always")
+def separation(a, i, b, j, period, periodic):
+    """a[i] - b[j] (z = 0 in 2D), the minimum image on periodic axes. ``periodic`` is
+    ``period.max() > 0`` decided once per pass: a per-coordinate check in the pair loop
+    (the axis loop not unrolled) cost the density pass 1.8x its time."""
+    d0 = a[i, 0] - b[j, 0]
+    d1 = a[i, 1] - b[j, 1]
+    d2 = a[i, 2] - b[j, 2] if a.shape[1] == 3 else 0.0
+    if periodic:
+        d0 = min_image(d0, period[0])
+        d1 = min_image(d1, period[1])
+        d2 = min_image(d2, period[2]) if a.shape[1] == 3 else 0.0
+    return d0, d1, d2
+
+
+@njit(cache=True, inline="always")
 def _offset_bucket(cells, i, o, dim, ncell, mask):
     """Bucket of the cell at offset number o (base-3 digits -1, 0, 1 per axis) from i's cell."""
     c0 = c1 = c2 = 0
@@ -126,6 +141,7 @@ def find_neighbors(pos, cells, start, mask, ncell, period, h, maxnb, nbr, count,
     n, dim = pos.shape
     h2 = h * h
     noff = 3**dim
+    periodic = period.max() > 0.0
     nchunk = (n + _CHUNK - 1) // _CHUNK
     worst = 0
     for chunk in prange(nchunk):  # chunks, so each owns one scratch list of visited buckets
@@ -134,14 +150,14 @@ def find_neighbors(pos, cells, start, mask, ncell, period, h, maxnb, nbr, count,
             if skip[i]:
                 count[i] = 0
                 continue
-            c = _neighbors_of(i, pos, cells, start, mask, ncell, period, h2, noff, dim, maxnb, nbr, seen)
+            c = _neighbors_of(i, pos, cells, start, mask, ncell, period, periodic, h2, noff, dim, maxnb, nbr, seen)
             count[i] = c
             worst = max(worst, c)
     return worst
 
 
 @njit(cache=True, inline="always")
-def _neighbors_of(i, pos, cells, start, mask, ncell, period, h2, noff, dim, maxnb, nbr, seen):
+def _neighbors_of(i, pos, cells, start, mask, ncell, period, periodic, h2, noff, dim, maxnb, nbr, seen):
     nseen = 0
     c = 0
     for o in range(noff):
@@ -158,14 +174,8 @@ def _neighbors_of(i, pos, cells, start, mask, ncell, period, h2, noff, dim, maxn
         for j in range(start[b], start[b + 1]):
             if j == i:
                 continue
-            d = min_image(pos[i, 0] - pos[j, 0], period[0])
-            r2 = d * d
-            d = min_image(pos[i, 1] - pos[j, 1], period[1])
-            r2 += d * d
-            if dim == 3:
-                d = min_image(pos[i, 2] - pos[j, 2], period[2])
-                r2 += d * d
-            if r2 < h2:
+            d0, d1, d2 = separation(pos, i, pos, j, period, periodic)
+            if d0 * d0 + d1 * d1 + d2 * d2 < h2:
                 if c < maxnb:
                     nbr[i, c] = j
                 c += 1

@@ -40,7 +40,7 @@ from numba import njit, prange
 
 from ... import scene
 from ...kernels import kernel_dw, kernel_lap, kernel_w
-from .neighbors import counting_sort, find_neighbors, grid, hash_particles, min_image, transpose_into
+from .neighbors import counting_sort, find_neighbors, grid, hash_particles, separation, transpose_into
 from ...sdf import box_container_sdf
 
 # float parameters
@@ -66,17 +66,18 @@ def density_pass(x, wall, nbr, count, period, fp, ip, rho):
     n, dim = x.shape
     h, m, kid = fp[H], fp[MASS], ip[K_DENS]
     w0 = kernel_w(kid, dim, 0.0, h)
+    periodic = period.max() > 0.0
+    h2 = h * h
     for i in prange(n):
         if wall[i]:
             continue
         s = w0
         for c in range(count[i]):
             j = nbr[i, c]
-            r2 = 0.0
-            for k in range(dim):
-                d = min_image(x[i, k] - x[j, k], period[k])
-                r2 += d * d
-            s += kernel_w(kid, dim, math.sqrt(r2), h)
+            d0, d1, d2 = separation(x, i, x, j, period, periodic)
+            r2 = d0 * d0 + d1 * d1 + d2 * d2
+            if r2 < h2:  # pairs in the lists' skin add exactly zero
+                s += kernel_w(kid, dim, math.sqrt(r2), h)
         rho[i] = m * s
 
 
@@ -106,6 +107,7 @@ def wall_pass(t, x, v, wall, rho, p, nbr, count, period, fp, ip, gravity, vb):
     h, kid = fp[H], ip[K_DENS]
     gfac = gravity_factor(t, fp[RAMP]) if ip[HAS_GRAVITY] else 0.0
     rho0, c0, gamma = fp[RHO0], fp[C0], fp[GAMMA]
+    periodic = period.max() > 0.0
     for i in prange(n):
         if not wall[i]:
             for k in range(dim):
@@ -118,9 +120,7 @@ def wall_pass(t, x, v, wall, rho, p, nbr, count, period, fp, ip, gravity, vb):
             j = nbr[i, c]
             if wall[j]:
                 continue
-            x0 = min_image(x[i, 0] - x[j, 0], period[0])
-            x1 = min_image(x[i, 1] - x[j, 1], period[1])
-            x2 = min_image(x[i, 2] - x[j, 2], period[2]) if dim == 3 else 0.0
+            x0, x1, x2 = separation(x, i, x, j, period, periodic)
             w = kernel_w(kid, dim, math.sqrt(x0 * x0 + x1 * x1 + x2 * x2), h)
             gx = gravity[0] * x0 + gravity[1] * x1 + (gravity[2] * x2 if dim == 3 else 0.0)
             sw += w
@@ -168,6 +168,10 @@ def force_pass(t, x, v, vb, wall, rho, p, nbr, count, period, fp, ip, gravity, b
     eps_morris = fp[ETA2] * hs * hs
     continuity = ip[DENSITY] == DENSITY_CONTINUITY
     diffusion = 2.0 * fp[DELTA] * hs * c0  # Molteni & Colagrossi 2009: delta h c0, h the smoothing length
+    periodic = period.max() > 0.0
+    h2 = h * h
+    # flags read once: loads from ip inside the pair loop are not hoisted by the compiler
+    symmetric, visc_kind, free_slip = ip[PGRAD] == PGRAD_SYMMETRIC, ip[VISC_KIND], not ip[NO_SLIP]
     for i in prange(n):
         a0 = a1 = a2 = 0.0
         dr = 0.0
@@ -189,26 +193,26 @@ def force_pass(t, x, v, vb, wall, rho, p, nbr, count, period, fp, ip, gravity, b
         pi_r2 = p[i] / (rho[i] * rho[i])
         for c in range(count[i]):
             j = nbr[i, c]
-            x0 = min_image(x[i, 0] - x[j, 0], period[0])
-            x1 = min_image(x[i, 1] - x[j, 1], period[1])
-            x2 = min_image(x[i, 2] - x[j, 2], period[2]) if dim == 3 else 0.0
+            x0, x1, x2 = separation(x, i, x, j, period, periodic)
             v0 = v[i, 0] - vb[j, 0]
             v1 = v[i, 1] - vb[j, 1]
             v2 = v[i, 2] - vb[j, 2] if dim == 3 else 0.0
             r2 = x0 * x0 + x1 * x1 + x2 * x2
+            # pairs in the lists' skin (r >= h) contribute exactly zero to every term; coincident
+            # particles exert no directed force
+            if r2 >= h2 or r2 == 0.0:
+                continue
             r = math.sqrt(r2)
-            if r == 0.0:
-                continue  # coincident particles exert no directed force
             dw_r = kernel_dw(kp, dim, r, h) / r  # grad W_ij = dw_r * x_ij
             if continuity:
                 dr += continuity_rate(i, j, x0, x1, x2, dw_r, v, wall, rho, m, diffusion, gfac, gravity, fp, ip)
-            if ip[PGRAD] == PGRAD_SYMMETRIC:  # Monaghan 1992 (ARA&A 30:543), momentum-conserving
+            if symmetric:  # Monaghan 1992 (ARA&A 30:543), momentum-conserving
                 coef = -m * (pi_r2 + p[j] / (rho[j] * rho[j]))
             else:  # one-sided: a_i = -(1/rho_i) sum_j (m_j/rho_j) p_j grad W_ij
                 coef = -m * p[j] / (rho[j] * rho[i])
-            visc = ip[VISC_KIND]
+            visc = visc_kind
             vdotx = v0 * x0 + v1 * x1 + v2 * x2
-            if wall[j] and not ip[NO_SLIP]:  # free slip (module doc)
+            if free_slip and wall[j]:  # free slip (module doc)
                 if visc == VISC_ARTIFICIAL:  # approach of i along the normal of j's wall, a static wall
                     j_axis = box_container_sdf(x[j], lo, hi, walled)[1]
                     vdotx = v[i, j_axis] * (x0 if j_axis == 0 else (x1 if j_axis == 1 else x2))
@@ -367,14 +371,12 @@ def update_fields(t, x, v, vb, wall, rho, p, nbr, count, fp, ip, gravity, period
 
 @njit(cache=True, parallel=True)
 def max_displacement(x, x_ref, period):
-    n, dim = x.shape
+    n = x.shape[0]
+    periodic = period.max() > 0.0
     best = 0.0
     for i in prange(n):
-        s = 0.0
-        for k in range(dim):
-            d = min_image(x[i, k] - x_ref[i, k], period[k])
-            s += d * d
-        best = max(best, s)
+        d0, d1, d2 = separation(x, i, x_ref, i, period, periodic)
+        best = max(best, d0 * d0 + d1 * d1 + d2 * d2)
     return math.sqrt(best)
 
 
