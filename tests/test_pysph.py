@@ -100,3 +100,17 @@ def test_close_stops_the_worker():
     solver.close()
     with pytest.raises(ProcessLookupError):
         os.kill(pid, 0)
+
+
+def test_json_output_is_one_document_although_pysph_prints(tmp_path):
+    """EDAC announces its viscosity on stdout and the C compiler may too: ``--json`` still
+    prints one parseable document."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    out = subprocess.run([str(Path(sys.executable).parent / "sphbench"), "run", "dam_break", "--set",
+                          "resolution.particles_across=8", "--set", "time.end=0.02", "--solver", "pysph", "--set",
+                          "solver.scheme='edac'", "--out", str(tmp_path), "--json"], capture_output=True, text=True)
+    assert json.loads(out.stdout)["status"] == "completed", out.stdout[:300]

@@ -156,3 +156,18 @@ def test_its_program_driver_needs_evenly_spaced_frames():
     assert frame_rate([0.0, 0.005, 0.01, 0.015]) == pytest.approx(200.0)
     with pytest.raises(SceneRefused, match="not evenly spaced"):
         frame_rate([0.0, 0.005, 0.02])
+
+
+def test_json_output_is_one_document_although_the_library_logs_to_stdout(tmp_path):
+    """SPlisHSPlasH's C++ logger writes to file descriptor 1; ``--json`` must still print one
+    parseable document there (its lines go to stderr)."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    out = subprocess.run([str(Path(sys.executable).parent / "sphbench"), "run", "dam_break", "--set", "dimension=3", "--set",
+                          "resolution.particles_across=6", "--set", "time.end=0.02", "--solver", "splishsplash",
+                          "--out", str(tmp_path), "--json"], capture_output=True, text=True)
+    assert json.loads(out.stdout)["status"] == "completed", out.stdout[:300]
+    assert "SPlisHSPlasH version" in out.stderr

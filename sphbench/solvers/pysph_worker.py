@@ -187,7 +187,9 @@ def frame_arrays(fluid, dim: int, t: float) -> dict:
 
 def serve(conn) -> None:
     """The worker's loop: one scene, then advance requests until ``stop``. PySPH's own prints
-    (it announces choices on stdout) are dropped: the parent's terminal belongs to sphbench."""
+    (it announces choices on stdout) are dropped and its compiler's output goes to stderr:
+    standard output belongs to sphbench (``--json`` prints one document there)."""
+    os.dup2(2, 1)  # this process's own descriptor: the parent's stdout is untouched
     try:
         with contextlib.redirect_stdout(io.StringIO()):
             _serve(conn)

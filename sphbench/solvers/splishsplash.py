@@ -11,6 +11,7 @@ Options (``[solver]``): ``method`` = "wcsph" | "dfsph", ``viscosity``.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import json
 import os
@@ -28,6 +29,20 @@ import pysplishsplash as sps  # noqa: E402
 from ..scene import Scene  # noqa: E402
 from .base import Capabilities, Frame, Option, SolverError, Stats, resolve_options  # noqa: E402
 from .splishsplash_scene import METHODS, shear_viscosity, splash_scene  # noqa: E402
+
+@contextlib.contextmanager
+def _library_output_to_stderr():
+    """SPlisHSPlasH's C++ logger writes to file descriptor 1; standard output belongs to
+    sphbench (``--json`` prints one document there), so its lines go to stderr."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    os.dup2(2, 1)
+    try:
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
 
 CHECK_PARTICLE_STEPS = 200_000  # work between monitor calls, fixed by step counts (never wall time)
 _LIVE: list = []  # SPlisHSPlasH keeps one simulation per process: the previous one is cleaned up at start
@@ -73,6 +88,12 @@ class SplishSplashSolver:
         self.scene = scene
         self.work = Path(tempfile.mkdtemp(prefix="sphbench-splishsplash-"))
         (self.work / "scene.json").write_text(json.dumps(self.splash_json(scene)))
+        with _library_output_to_stderr():
+            self._start()
+        if self.fm.numActiveParticles() == 0:
+            raise SolverError("splishsplash created no fluid particles (scene mapping failed)")
+
+    def _start(self) -> None:
         tic = time.perf_counter()
         while _LIVE:
             _LIVE.pop().cleanup()
@@ -89,8 +110,6 @@ class SplishSplashSolver:
         self.tm = sps.TimeManager.getCurrent()
         self.tm.setTime(0.0)  # the time manager is a singleton: it still holds the last run's time
         self._stats.compile_s = time.perf_counter() - tic
-        if self.fm.numActiveParticles() == 0:
-            raise SolverError("splishsplash created no fluid particles (scene mapping failed)")
 
     def advance(self, t: float, monitor=None) -> Frame:
         """Step until ``t`` (the last step may pass it: SPlisHSPlasH does not shorten steps);
@@ -103,7 +122,8 @@ class SplishSplashSolver:
                 if g is not None and self.scene.physics.gravity_ramp > 0:
                     f = self.scene.gravity_factor(self.tm.getTime())
                     self.sim.setVec3ValueReal(self.sim.GRAVITATION, [float(c * f) for c in g])
-                self.base.timeStepNoGUI()
+                with _library_output_to_stderr():
+                    self.base.timeStepNoGUI()
                 self._stats.steps += 1
                 if monitor is not None and self._stats.steps % every == 0 and self.tm.getTime() < t - 1e-12:
                     monitor(self.frame())
