@@ -11,7 +11,7 @@ The runs go one after another, or on Dask (``sphbench.executor``).
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -98,10 +98,7 @@ class SweepRun:
     path: Path | None
     notes: tuple = ()  # e.g. rerun after a worker died
     solver: str = "reference"  # the label of its solver spec
-    cost: dict = None  # COST_KEYS from results.nc
-
-    def __post_init__(self):
-        self.cost = self.cost or {}
+    cost: dict = field(default_factory=dict)  # COST_KEYS from results.nc
 
 
 def _from_done(done: executor.Done, overrides: dict, solver: str) -> SweepRun:
@@ -125,22 +122,16 @@ def run_sweep(name: str, sets: list[str], solver: str = "reference", out: Path =
     specs = split_solvers(solver)
     axes = [split_values(s) for s in sets]
     combos = [{k: v for (k, _), v in zip(axes, combo)} for combo in itertools.product(*[vals for _, vals in axes])]
-    jobs, refused = [], {}
-    for combo in combos:
-        for spec in specs:
-            why = _refusal(case_mod.load(name, {**combo, **spec.overrides()}), spec.name)
-            if why:
-                refused[(spec.label, tuple(combo.items()))] = why
-            jobs.append((spec, combo))
+    jobs = [(spec, combo) for combo in combos for spec in specs]
+    why = [_refusal(case_mod.load(name, {**o, **spec.overrides()}), spec.name) for spec, o in jobs]
     out = store.prepare(out).resolve()  # workers may run elsewhere: an absolute, shared folder
-    todo = [(spec, o) for spec, o in jobs if (spec.label, tuple(o.items())) not in refused]
-    tasks = [executor.Task(name, tuple({**o, **spec.overrides()}.items()), spec.name, str(out), force,
-                           tuple(budget.items()), threads, case_mod.added_folders()) for spec, o in todo]
-    done = dict(zip(((s.label, tuple(o.items())) for s, o in todo), executor.execute(tasks, workers, scheduler,
-                                                                                     console, progress)))
-    return [_from_done(done[key], o, spec.label) if key not in refused
-            else SweepRun(o, np.nan, f"refused: {refused[key]}", {}, np.nan, False, None, (), spec.label)
-            for spec, o in jobs for key in [(spec.label, tuple(o.items()))]]
+    todo = [k for k, reason in enumerate(why) if not reason]
+    tasks = [executor.Task(name, tuple({**jobs[k][1], **jobs[k][0].overrides()}.items()), jobs[k][0].name, str(out),
+                           force, tuple(budget.items()), threads, case_mod.added_folders()) for k in todo]
+    done = dict(zip(todo, executor.execute(tasks, workers, scheduler, console, progress)))
+    return [_from_done(done[k], o, spec.label) if k in done
+            else SweepRun(o, np.nan, f"refused: {why[k]}", {}, np.nan, False, None, (), spec.label)
+            for k, (spec, o) in enumerate(jobs)]
 
 
 def _refusal(case, solver_name: str) -> str:
