@@ -345,7 +345,7 @@ def rebuild(x, v, rho, ids, wall, fp, period, origin, mask, maxnb):
     ids[:] = ids[order]
     wall[:] = wall[order]
     cells = cells[order]
-    nbr = np.empty((n, maxnb), dtype=np.int64)
+    nbr = np.empty((n, maxnb), dtype=np.int32)
     count = np.empty(n, dtype=np.int64)
     # walls only ever sum over fluid (wall_pass): search from the fluid side and transpose,
     # which in the 3D dam break (5 wall particles per fluid one) skips most of the search
@@ -353,7 +353,7 @@ def rebuild(x, v, rho, ids, wall, fp, period, origin, mask, maxnb):
     worst = max(worst, transpose_into(nbr, count, wall, maxnb))
     if worst > maxnb:
         maxnb = int(worst * 1.25) + 1
-        nbr = np.empty((n, maxnb), dtype=np.int64)
+        nbr = np.empty((n, maxnb), dtype=np.int32)
         find_neighbors(x, cells, start, mask, ncell, period, reach, maxnb, nbr, count, wall)
         transpose_into(nbr, count, wall, maxnb)
     return nbr, count, maxnb
