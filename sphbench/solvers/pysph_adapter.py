@@ -27,14 +27,14 @@ import numpy as np
 
 from ..scene import Scene
 from .base import Capabilities, Frame, Option, SolverBlewUp, SolverError, Stats, resolve_options
+from .pysph_worker import KERNELS, serve
 
 PYSPH_VERSION = dist_version("pysph")  # without the extra this import fails, and the registry says how to install it
 CHECK_PARTICLE_STEPS = 200_000  # work between progress frames, fixed by step counts (never wall time)
 SILENCE_S = 5.0  # without a message for this long, the last frame goes to the monitor again (budgets still apply)
-KERNELS = frozenset({"wendland_c2", "cubic"})
 _COMMON = dict(dimension=frozenset({2, 3}), eos=frozenset({"tait", "linear"}), boundary=frozenset({"wall_particles"}),
                viscosity=frozenset({"artificial", "morris"}), pressure_gradient=frozenset({"symmetric"}),
-               kernels=KERNELS, periodic=True, gravity_ramp=True, body_force=True)
+               kernels=frozenset(KERNELS), periodic=True, gravity_ramp=True, body_force=True)
 SCHEMES = {
     "wcsph": Capabilities(density=frozenset({"summation", "continuity"}), **_COMMON),
     "edac": Capabilities(density=frozenset({"summation"}), **_COMMON),
@@ -59,8 +59,6 @@ class PySPHSolver:
         return f"pysph {PYSPH_VERSION} {self.scheme} threads={self._stats.threads}"
 
     def start(self, scene: Scene) -> None:
-        from . import pysph_worker
-
         self.scene = scene
         tic = time.perf_counter()
         ctx = multiprocessing.get_context("spawn")  # a fresh interpreter: no numba threads or locks inherited
@@ -69,7 +67,7 @@ class PySPHSolver:
         os.environ["OMP_NUM_THREADS"] = str(self._stats.threads)
         os.environ["OMP_WAIT_POLICY"] = "PASSIVE"  # spinning OpenMP threads slow a busy 2-core machine many times over
         try:
-            self.proc = ctx.Process(target=pysph_worker.serve, args=(child,), daemon=True, name="sphbench-pysph")
+            self.proc = ctx.Process(target=serve, args=(child,), daemon=True, name="sphbench-pysph")
             self.proc.start()
         finally:
             for k, v in saved.items():
@@ -81,9 +79,8 @@ class PySPHSolver:
         n_all = scene.n_particles * 2  # wall particles are about as many in the standard scenes
         self.conn.send(("start", scene, self.scheme, max(1, CHECK_PARTICLE_STEPS // n_all)))
         self.last = None
-        _, compile_s, n = self._receive("ready")
+        _, n = self._receive("ready")
         self._stats.compile_s = time.perf_counter() - tic
-        self.worker_compile_s = compile_s
         if n != scene.n_particles:
             raise SolverError(f"pysph built {n} fluid particles, the scene has {scene.n_particles}")
 
@@ -129,7 +126,7 @@ class PySPHSolver:
                 self.conn.send(("advance", float(t)))
             except OSError:  # the worker is gone (a broken pipe or a reset connection)
                 raise SolverError(self._death()) from None
-            _, arrays, steps, _, dts = self._receive("frame", monitor)
+            _, arrays, steps, dts = self._receive("frame", monitor)
         finally:
             self._stats.stepping_s += time.perf_counter() - tic
         self.last = _frame(arrays)

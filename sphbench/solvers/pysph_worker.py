@@ -3,15 +3,15 @@ it), builds PySPH particle arrays and a scheme from a Scene, and steps it on req
 
 A crash inside PySPH's generated code (it segfaults on a collapsed density) ends this
 process, not sphbench. Messages on the pipe, parent to worker: ``("start", scene, scheme,
-every)``, ``("advance", t)``, ``("stop",)``; worker to parent: ``("ready", compile_s,
-n_fluid)``, ``("progress", frame)`` every ``every`` steps, ``("frame", frame, steps,
-stepping_s, dts)``, ``("error", message)``, ``("blewup", reason, t)``.
+every)``, ``("advance", t)``, ``("stop",)``; worker to parent: ``("ready", n_fluid)``,
+``("progress", frame)`` every ``every`` steps, ``("frame", frame, steps, dts)``,
+``("error", message)``, ``("blewup", reason, t)``.
 
 Mapping (``h`` below is PySPH's smoothing length, half the scene's support radius for both
 kernels used, whose support is 2h):
 
-- kernels: Wendland C2 is PySPH's ``WendlandQuintic``, the cubic spline its ``CubicSpline``;
-  one kernel serves every term, so the scene's density and pressure kernels must agree.
+- kernels: Wendland C2 is PySPH's ``WendlandQuintic``, the cubic spline its ``CubicSpline``
+  (``KERNELS``, the adapter's capabilities); one kernel serves every term.
 - walls: the scene's wall lattice (as many layers as the support radius holds), fixed.
   ``wcsph`` treats them as Monaghan's boundary particles (continuity density and the fluid's
   Tait EOS, Hughes & Graham's correction off); ``edac`` as Adami, Hu & Adams (2012) walls,
@@ -36,7 +36,6 @@ import contextlib
 import io
 import math
 import os
-import time
 
 import numpy as np
 
@@ -82,13 +81,10 @@ def build(scene, scheme_name: str):
     from .reference.solver import rest_mass
 
     p, d = scene.physics, scene.dimension
-    kname = p.kernels["pressure"]
-    if p.kernels["density"] != kname or kname not in KERNELS:
-        raise ValueError(f"PySPH uses one kernel for every term, one of {', '.join(KERNELS)}; the scene asks "
-                         f"density {p.kernels['density']!r}, pressure {kname!r}")
+    kname = p.kernels["pressure"]  # the same as the density kernel: capabilities refuse a pair
     kernel = getattr(pk, KERNELS[kname])(dim=d)
     h, dx, rho0, c0 = smoothing_length(scene), scene.spacing, p.eos.rho0, p.eos.sound_speed
-    summation = scene_sums_density(scene, scheme_name)
+    summation = scheme_name == "edac" or p.density.kind == "summation"
     m = rest_mass(kname, d, dx, scene.support_radius, rho0) if summation else rho0 * dx**d
     box = scene.container
     layers = int(math.ceil(scene.support_radius / dx))
@@ -140,7 +136,7 @@ def build(scene, scheme_name: str):
                             adaptive_timestep=False, pfreq=10**9, n_damp=0)
     solver = scheme.get_solver()
     equations = scheme.get_equations()
-    _patch(equations, p, d, g if (scheme_name == "wcsph" and ramp > 0) else None, ramp)
+    _patch(equations, p, g if (scheme_name == "wcsph" and ramp > 0) else None, ramp)
     periodic = {f"periodic_in_{a}": bool(scene.period[k] > 0) for k, a in enumerate(axes)}
     bounds = {}
     for k, a in enumerate(axes):
@@ -153,11 +149,7 @@ def build(scene, scheme_name: str):
     return solver, fluid, wall
 
 
-def scene_sums_density(scene, scheme_name: str) -> bool:
-    return scheme_name == "edac" or scene.physics.density.kind == "summation"
-
-
-def _patch(equations, physics, dim, ramped_g, ramp) -> None:
+def _patch(equations, physics, ramped_g, ramp) -> None:
     """The scene's Morris regulariser where an equation takes one; ramped gravity for wcsph."""
     visc = physics.viscosity
     groups = list(equations)
@@ -175,14 +167,12 @@ def _patch(equations, physics, dim, ramped_g, ramp) -> None:
 
 def frame_arrays(fluid, dim: int, t: float) -> dict:
     """The fluid's real particles in the scene's order, as plain arrays."""
-    n = fluid.num_real_particles
-    props = fluid.get("x", "y", "z", "u", "v", "w", "rho", "p", "m", "sid", only_real_particles=True)
-    x, y, z, u, v, w, rho, p, m, sid = props
-    order = np.argsort(sid[:n], kind="stable")
-    pos = np.stack([x, y, z][:dim], axis=1)[order]
-    vel = np.stack([u, v, w][:dim], axis=1)[order]
-    return {"time": t, "positions": pos, "velocities": vel, "density": rho[order].copy(), "pressure": p[order].copy(),
-            "mass": m[order].copy()}
+    x, y, z, u, v, w, rho, p, m, sid = fluid.get("x", "y", "z", "u", "v", "w", "rho", "p", "m", "sid",
+                                                 only_real_particles=True)
+    order = np.argsort(sid, kind="stable")  # fancy indexing copies: nothing shares PySPH's buffers
+    return {"time": t, "positions": np.stack([x, y, z][:dim], axis=1)[order],
+            "velocities": np.stack([u, v, w][:dim], axis=1)[order], "density": rho[order], "pressure": p[order],
+            "mass": m[order]}
 
 
 def serve(conn) -> None:
@@ -203,10 +193,8 @@ def _serve(conn) -> None:
     from compyle.config import get_config
 
     get_config().use_openmp = int(os.environ.get("OMP_NUM_THREADS", "1")) > 1
-    tic = time.perf_counter()
     solver, fluid, _ = build(scene, scheme_name)
-    compile_s = time.perf_counter() - tic
-    conn.send(("ready", compile_s, fluid.num_real_particles))
+    conn.send(("ready", fluid.num_real_particles))
     d = scene.dimension
     dts: list[float] = []
     dt0 = time_step(scene)
@@ -222,7 +210,6 @@ def _serve(conn) -> None:
         if msg[0] == "stop":
             return
         t = msg[1]
-        tic = time.perf_counter()
         steps0 = solver.count
         dts.clear()
         if t > solver.t:
@@ -230,8 +217,7 @@ def _serve(conn) -> None:
             solver.dt = dt0  # PySPH shortens its own dt to land on tf, and fixed-step mode keeps the shortened one
             solver.solve(show_progress=False)
         frame = frame_arrays(fluid, d, float(solver.t))
-        stepping = time.perf_counter() - tic
         if not (np.isfinite(frame["positions"]).all() and np.isfinite(frame["velocities"]).all()):
             conn.send(("blewup", "non-finite position or velocity", float(solver.t)))
             return
-        conn.send(("frame", frame, solver.count - steps0, stepping, np.array(dts)))
+        conn.send(("frame", frame, solver.count - steps0, np.array(dts)))

@@ -44,8 +44,8 @@ class ReferenceSolver:
     Its one option, ``pressure_noise``, exists for negative controls: a solver made wrong on
     purpose, whose reported pressure field is scaled by 1 + pressure_noise x, one standard
     normal x per frame (seeded by the frame's time, so runs repeat; the simulation itself never
-    sees it): every pressure probe becomes that much noisier from frame to frame. Series gates must catch it
-    (sphbench's tests and README show they do).
+    sees it): every pressure probe becomes that much noisier from frame to frame. Series gates
+    must catch it (sphbench's tests and README show they do).
     """
 
     name = "reference"
