@@ -34,13 +34,22 @@ PI = math.pi
 _VISC_LAP2 = 40.0 / PI
 
 
+# Powers are written as products, left to right: numba's ``**`` squares (other rounding), and a
+# product loop in an inlined helper costs every pass that inlines the kernels compile time.
 @njit(cache=True, inline="always")
-def _p(x, n):
-    """x**n for small integer n as products (the compiled loops call this per pair)."""
-    y = x
-    for _ in range(n - 1):
-        y *= x
-    return y
+def _norm(kid, dim, h):
+    """The factor K that W, dW/dr and the Laplacian of kernel ``kid`` carry (support radius h)."""
+    hhh = h * h * h
+    if kid == POLY6:  # Müller et al. 2003: 315/(64 pi h^9) in 3D; the 2D constant is derived
+        return 4.0 / (PI * (hhh * h * h * h * h * h)) if dim == 2 else 315.0 / (64.0 * PI * (hhh * h * h * h * h * h * h))
+    if kid == SPIKY:  # Müller et al. 2003: 15/(pi h^6) in 3D; the 2D constant is derived
+        return 10.0 / (PI * (hhh * h * h)) if dim == 2 else 15.0 / (PI * (hhh * h * h * h))
+    if kid == VISCOSITY:  # Müller et al. 2003: 15/(2 pi h^3) in 3D; the 2D constant is derived
+        return 10.0 / (3.0 * PI * h * h) if dim == 2 else 15.0 / (2.0 * PI * hhh)
+    if kid == CUBIC:  # M4 spline in support-radius form (SPlisHSPlasH SPHKernels.h)
+        return 40.0 / (7.0 * PI * h * h) if dim == 2 else 8.0 / (PI * hhh)
+    # Wendland C2 (Wendland 1995; Dehnen & Aly 2012), support-radius form
+    return 7.0 / (PI * h * h) if dim == 2 else 21.0 / (2.0 * PI * hhh)
 
 
 @njit(cache=True, inline="always")
@@ -48,28 +57,24 @@ def kernel_w(kid, dim, r, h):
     """Kernel value W(r, h)."""
     if r >= h:
         return 0.0
+    k = _norm(kid, dim, h)
     q = r / h
-    if kid == POLY6:  # seed/Mueller 2003: (h^2 - r^2)^3
-        k = 4.0 / (PI * _p(h, 8)) if dim == 2 else 315.0 / (64.0 * PI * _p(h, 9))
+    u = 1.0 - q
+    if kid == POLY6:  # K (h^2 - r^2)^3
         d = h * h - r * r
         return k * d * d * d
-    if kid == SPIKY:  # Müller et al. 2003 (3D constant 15/(pi h^6)); the 2D constant is derived
-        k = 10.0 / (PI * _p(h, 5)) if dim == 2 else 15.0 / (PI * _p(h, 6))
+    if kid == SPIKY:  # K (h - r)^3
         d = h - r
         return k * d * d * d
-    if kid == VISCOSITY:  # Müller et al. 2003 (3D constant 15/(2 pi h^3)); the 2D constant is derived
+    if kid == VISCOSITY:
         if r == 0.0:
             return math.inf
-        k = 10.0 / (3.0 * PI * h * h) if dim == 2 else 15.0 / (2.0 * PI * _p(h, 3))
-        return k * (-(r * r * r) / (2.0 * _p(h, 3)) + r * r / (h * h) + h / (2.0 * r) - 1.0)
-    if kid == CUBIC:  # M4 spline in support-radius form (SPlisHSPlasH SPHKernels.h)
-        k = 40.0 / (7.0 * PI * h * h) if dim == 2 else 8.0 / (PI * _p(h, 3))
+        return k * (-(r * r * r) / (2.0 * (h * h * h)) + r * r / (h * h) + h / (2.0 * r) - 1.0)
+    if kid == CUBIC:
         if q <= 0.5:
             return k * (6.0 * ((q * q * q) - q * q) + 1.0)
-        return k * 2.0 * _p(1.0 - q, 3)
-    # Wendland C2 (Wendland 1995; Dehnen & Aly 2012), support-radius form
-    k = 7.0 / (PI * h * h) if dim == 2 else 21.0 / (2.0 * PI * _p(h, 3))
-    return k * _p(1.0 - q, 4) * (1.0 + 4.0 * q)
+        return k * 2.0 * (u * u * u)
+    return k * (u * u * u * u) * (1.0 + 4.0 * q)
 
 
 @njit(cache=True, inline="always")
@@ -77,27 +82,24 @@ def kernel_dw(kid, dim, r, h):
     """Radial derivative dW/dr; the gradient is dW/dr * x / r."""
     if r >= h:
         return 0.0
+    k = _norm(kid, dim, h)
     q = r / h
+    u = 1.0 - q
     if kid == POLY6:
-        k = 4.0 / (PI * _p(h, 8)) if dim == 2 else 315.0 / (64.0 * PI * _p(h, 9))
         d = h * h - r * r
         return -6.0 * k * r * d * d
     if kid == SPIKY:  # Müller et al. 2003: grad W = -x 45/(pi h^6 r) (h - r)^2 in 3D
-        k = 10.0 / (PI * _p(h, 5)) if dim == 2 else 15.0 / (PI * _p(h, 6))
         d = h - r
         return -3.0 * k * d * d
     if kid == VISCOSITY:
         if r == 0.0:
             return -math.inf
-        k = 10.0 / (3.0 * PI * h * h) if dim == 2 else 15.0 / (2.0 * PI * _p(h, 3))
-        return k * (-1.5 * r * r / _p(h, 3) + 2.0 * r / (h * h) - h / (2.0 * r * r))
+        return k * (-1.5 * r * r / (h * h * h) + 2.0 * r / (h * h) - h / (2.0 * r * r))
     if kid == CUBIC:
-        k = 40.0 / (7.0 * PI * h * h) if dim == 2 else 8.0 / (PI * _p(h, 3))
         if q <= 0.5:
             return k / h * (18.0 * q * q - 12.0 * q)
-        return -k / h * 6.0 * _p(1.0 - q, 2)
-    k = 7.0 / (PI * h * h) if dim == 2 else 21.0 / (2.0 * PI * _p(h, 3))
-    return -k / h * 20.0 * q * _p(1.0 - q, 3)
+        return -k / h * 6.0 * (u * u)
+    return -k / h * 20.0 * q * (u * u * u)
 
 
 @njit(cache=True, inline="always")
@@ -105,50 +107,50 @@ def kernel_lap(kid, dim, r, h):
     """Laplacian of W: exact W'' + (d-1) W'/r, except the 2D viscosity kernel (module doc)."""
     if r >= h:
         return 0.0
+    if kid == VISCOSITY:  # Müller et al. 2003: 45/(pi h^6)(h - r) in 3D (exact); 2D: see _VISC_LAP2
+        if dim == 2:
+            return _VISC_LAP2 / (h * h * h * h * h) * (h - r)
+        return 45.0 / (PI * (h * h * h * h * h * h)) * (h - r)
+    k = _norm(kid, dim, h)
     q = r / h
+    u = 1.0 - q
     if kid == POLY6:  # -6K (h^2-r^2)(d h^2 - (d+4) r^2)
-        k = 4.0 / (PI * _p(h, 8)) if dim == 2 else 315.0 / (64.0 * PI * _p(h, 9))
         d = h * h - r * r
         return -6.0 * k * d * (dim * h * h - (dim + 4) * r * r)
     if kid == SPIKY:  # 6K(h-r) - 3K(d-1)(h-r)^2/r, singular at r = 0
-        k = 10.0 / (PI * _p(h, 5)) if dim == 2 else 15.0 / (PI * _p(h, 6))
         d = h - r
         if r == 0.0:
             return -math.inf
         return 6.0 * k * d - 3.0 * k * (dim - 1) * d * d / r
-    if kid == VISCOSITY:  # Müller et al. 2003: 45/(pi h^6)(h - r) in 3D (exact); 2D: see _VISC_LAP2
-        if dim == 2:
-            return _VISC_LAP2 / _p(h, 5) * (h - r)
-        return 45.0 / (PI * _p(h, 6)) * (h - r)
     if kid == CUBIC:
-        k = 40.0 / (7.0 * PI * h * h) if dim == 2 else 8.0 / (PI * _p(h, 3))
         if q <= 0.5:
             return k / (h * h) * (36.0 * q - 12.0 + (dim - 1) * (18.0 * q - 12.0))
-        return k / (h * h) * (12.0 * (1.0 - q) - (dim - 1) * 6.0 * _p(1.0 - q, 2) / q)
-    k = 7.0 / (PI * h * h) if dim == 2 else 21.0 / (2.0 * PI * _p(h, 3))
-    return k / (h * h) * (20.0 * _p(1.0 - q, 2) * (4.0 * q - 1.0) - 20.0 * (dim - 1) * _p(1.0 - q, 3))
+        return k / (h * h) * (12.0 * u - (dim - 1) * 6.0 * (u * u) / q)
+    return k / (h * h) * (20.0 * (u * u) * (4.0 * q - 1.0) - 20.0 * (dim - 1) * (u * u * u))
 
 
 def viscosity_laplacian_exact_2d(r, h):
     """Exact Laplacian of the 2D-normalised viscosity kernel: (5/(3 pi h^5))(h^4/r^3 + 8h - 9r)."""
     r = np.asarray(r, dtype=float)
     with np.errstate(divide="ignore"):
-        out = 5.0 / (3.0 * PI * _p(h, 5)) * (h**4 / (r * r * r) + 8.0 * h - 9.0 * r)
+        out = 5.0 / (3.0 * PI * (h * h * h * h * h)) * (h**4 / (r * r * r) + 8.0 * h - 9.0 * r)
     return np.where(r < h, out, 0.0)
 
 
+# one function per quantity: a run needs only W (``rest_mass``), and each costs a second of compile
 @njit(cache=True)
-def _apply(which, kid, dim, r, h):
-    out = np.empty(r.size)
-    flat = r.ravel()
-    for i in range(flat.size):
-        if which == 0:
-            out[i] = kernel_w(kid, dim, flat[i], h)
-        elif which == 1:
-            out[i] = kernel_dw(kid, dim, flat[i], h)
-        else:
-            out[i] = kernel_lap(kid, dim, flat[i], h)
-    return out
+def _apply_w(kid, dim, r, h):
+    return np.array([kernel_w(kid, dim, x, h) for x in r])
+
+
+@njit(cache=True)
+def _apply_dw(kid, dim, r, h):
+    return np.array([kernel_dw(kid, dim, x, h) for x in r])
+
+
+@njit(cache=True)
+def _apply_lap(kid, dim, r, h):
+    return np.array([kernel_lap(kid, dim, x, h) for x in r])
 
 
 @dataclass(frozen=True)
@@ -159,18 +161,18 @@ class Kernel:
     dim: int
     kid: int
 
-    def _eval(self, which: int, r, h: float) -> np.ndarray:
+    def _eval(self, fn, r, h: float) -> np.ndarray:
         r = np.asarray(r, dtype=np.float64)
-        return _apply(which, self.kid, self.dim, np.ascontiguousarray(r), float(h)).reshape(r.shape)
+        return fn(self.kid, self.dim, r.ravel(), float(h)).reshape(r.shape)
 
     def w(self, r, h: float) -> np.ndarray:
-        return self._eval(0, r, h)
+        return self._eval(_apply_w, r, h)
 
     def dw_dr(self, r, h: float) -> np.ndarray:
-        return self._eval(1, r, h)
+        return self._eval(_apply_dw, r, h)
 
     def laplacian(self, r, h: float) -> np.ndarray:
-        return self._eval(2, r, h)
+        return self._eval(_apply_lap, r, h)
 
 
 def names() -> list[str]:

@@ -54,13 +54,14 @@ def _bucket(c0, c1, c2, mask):
     return ((c0 * 73856093) ^ (c1 * 19349663) ^ (c2 * 83492791)) & mask
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def hash_particles(pos, origin, edge, ncell, mask):
-    """Cell coordinates (n, 3) and bucket of each particle."""
+    """Cell coordinates (n, 3) and bucket of each particle. Serial: a few ns per particle, a
+    few percent of a rebuild, where a parallel loop costs every first run a second of compile."""
     n, dim = pos.shape
     cells = np.zeros((n, 3), dtype=np.int64)
     buckets = np.empty(n, dtype=np.int64)
-    for i in prange(n):
+    for i in range(n):
         for k in range(dim):
             c = int(np.floor((pos[i, k] - origin[k]) / edge[k]))
             if ncell[k] > 0:
@@ -96,17 +97,25 @@ def min_image(d, period_k):
 
 
 @njit(cache=True, inline="always")
-def separation(a, i, b, j, period, periodic):
-    """a[i] - b[j] (z = 0 in 2D), the minimum image on periodic axes. ``periodic`` is
-    ``period.max() > 0`` decided once per pass: a per-coordinate check in the pair loop
-    (the axis loop not unrolled) cost the density pass 1.8x its time."""
+def periodicity(period):
+    """(period along x, y, z (0 where open, and z in 2D), whether any axis is periodic), decided
+    once per pass for ``separation``: scalars, because an array handed to an inlined function
+    in a pair loop costs a reference-count call per pair where the compiler cannot prune it."""
+    return period[0], period[1], period[2] if period.size == 3 else 0.0, period.max() > 0.0
+
+
+@njit(cache=True, inline="always")
+def separation(a, i, b, j, wrap):
+    """a[i] - b[j] (z = 0 in 2D), the minimum image on periodic axes (``wrap`` from
+    ``periodicity``: a per-coordinate check in the pair loop, the axis loop not unrolled, cost
+    the density pass 1.8x its time)."""
     d0 = a[i, 0] - b[j, 0]
     d1 = a[i, 1] - b[j, 1]
     d2 = a[i, 2] - b[j, 2] if a.shape[1] == 3 else 0.0
-    if periodic:
-        d0 = min_image(d0, period[0])
-        d1 = min_image(d1, period[1])
-        d2 = min_image(d2, period[2]) if a.shape[1] == 3 else 0.0
+    if wrap[3]:
+        d0 = min_image(d0, wrap[0])
+        d1 = min_image(d1, wrap[1])
+        d2 = min_image(d2, wrap[2])
     return d0, d1, d2
 
 
@@ -138,26 +147,36 @@ def find_neighbors(pos, cells, start, mask, ncell, period, h, maxnb, nbr, count,
     largest neighbour count seen; if it exceeds ``maxnb`` the lists are truncated and the
     caller must retry with a larger ``maxnb``.
     """
-    n, dim = pos.shape
-    h2 = h * h
-    noff = 3**dim
-    periodic = period.max() > 0.0
-    nchunk = (n + _CHUNK - 1) // _CHUNK
+    n = pos.shape[0]
+    wrap = periodicity(period)
     worst = 0
-    for chunk in prange(nchunk):  # chunks, so each owns one scratch list of visited buckets
-        seen = np.empty(27, dtype=np.int64)
-        for i in range(chunk * _CHUNK, min(n, (chunk + 1) * _CHUNK)):
-            if skip[i]:
-                count[i] = 0
-                continue
-            c = _neighbors_of(i, pos, cells, start, mask, ncell, period, periodic, h2, noff, dim, maxnb, nbr, seen)
-            count[i] = c
-            worst = max(worst, c)
+    for chunk in prange((n + _CHUNK - 1) // _CHUNK):
+        worst = max(worst, _list_chunk(chunk * _CHUNK, min(n, (chunk + 1) * _CHUNK), pos, cells, start, mask, ncell,
+                                       wrap, h * h, maxnb, nbr, count, skip))
+    return worst
+
+
+@njit(cache=True, error_model="numpy")
+def _list_chunk(first, stop, pos, cells, start, mask, ncell, wrap, h2, maxnb, nbr, count, skip):
+    """``find_neighbors`` for particles first..stop-1, in a plain function: inlined into the
+    parallel loop, the search costs numba's parfor passes seconds of compile. Returns the
+    largest count."""
+    dim = pos.shape[1]
+    noff = 3**dim
+    seen = np.empty(27, dtype=np.int64)  # buckets visited for one particle
+    worst = 0
+    for i in range(first, stop):
+        if skip[i]:
+            count[i] = 0
+            continue
+        c = _neighbors_of(i, pos, cells, start, mask, ncell, wrap, h2, noff, dim, maxnb, nbr, seen)
+        count[i] = c
+        worst = max(worst, c)
     return worst
 
 
 @njit(cache=True, inline="always")
-def _neighbors_of(i, pos, cells, start, mask, ncell, period, periodic, h2, noff, dim, maxnb, nbr, seen):
+def _neighbors_of(i, pos, cells, start, mask, ncell, wrap, h2, noff, dim, maxnb, nbr, seen):
     nseen = 0
     c = 0
     for o in range(noff):
@@ -174,7 +193,7 @@ def _neighbors_of(i, pos, cells, start, mask, ncell, period, periodic, h2, noff,
         for j in range(start[b], start[b + 1]):
             if j == i:
                 continue
-            d0, d1, d2 = separation(pos, i, pos, j, period, periodic)
+            d0, d1, d2 = separation(pos, i, pos, j, wrap)
             if d0 * d0 + d1 * d1 + d2 * d2 < h2:
                 if c < maxnb:
                     nbr[i, c] = j

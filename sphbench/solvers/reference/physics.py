@@ -40,7 +40,7 @@ from numba import njit, prange
 
 from ... import scene
 from ...kernels import kernel_dw, kernel_lap, kernel_w
-from .neighbors import counting_sort, find_neighbors, grid, hash_particles, separation, transpose_into
+from .neighbors import counting_sort, find_neighbors, grid, hash_particles, periodicity, separation, transpose_into
 from ...sdf import box_container_sdf
 
 # float parameters
@@ -57,58 +57,97 @@ LIM_ACOUSTIC, LIM_FORCE, LIM_VISCOUS, LIM_OUTPUT = range(4)
 DENSITY_SUMMATION, DENSITY_CONTINUITY = 0, 1
 # status codes of advance_to
 OK, NONFINITE = 0, 1
+# Stages of ``in_parallel``, passed as np.int64(STAGE): a bare constant would be typed as a
+# literal and compile the parallel loop once per stage.
+FLUID, WALLS, FORCES, MOVE = range(4)
+# Every pass runs through one parallel loop (``in_parallel``) over blocks of particles, each
+# block handed to a plain compiled function holding its loop. Numba spends 1.5-2.5 s compiling
+# each parallel function whatever its size, and several seconds more where a pair loop (with
+# every kernel's branches) is inlined into a parallel loop's body (the first run of the dam
+# break compiled for 52 s with one parallel loop per pass, 18 s like this); a call per block
+# of BLOCK particles costs nothing measurable.
+BLOCK = 64
 
 
 @njit(cache=True, parallel=True)
-def density_pass(x, wall, nbr, count, period, fp, ip, rho):
-    """Density by summation (Monaghan 1992): rho_i = sum_j m_j W_ij (self term included; wall
-    particles count as neighbours, their own density comes from ``wall_pass``)."""
-    n, dim = x.shape
+def in_parallel(stage, t, dt, x, v, vb, a, drho, wall, rho, p, nbr, count, x_ref, fp, ip, gravity, body, lo, hi,
+                walled, period, origin):
+    """Run pass ``stage`` over every particle, BLOCK particles per task. Returns two maxima
+    over the particles: |a| for FORCES; |v| and the displacement from ``x_ref`` for MOVE."""
+    n = x.shape[0]
+    nb = (n + BLOCK - 1) // BLOCK
+    wrap = periodicity(period)
+    out = np.zeros((nb, 2))
+    for b in prange(nb):
+        start, stop = b * BLOCK, min(n, (b + 1) * BLOCK)
+        if stage == FLUID:
+            _fluid_states(start, stop, x, wall, nbr, count, wrap, fp, ip, rho, p)
+        elif stage == WALLS:
+            _wall_states(start, stop, t, x, v, wall, rho, p, nbr, count, wrap, fp, ip, gravity, vb)
+        elif stage == FORCES:
+            out[b, 0] = _accelerations(start, stop, t, x, v, vb, wall, rho, p, nbr, count, wrap, fp, ip, gravity, body,
+                                       lo, hi, walled, a, drho)
+        else:
+            out[b, 0], out[b, 1] = _moves(start, stop, dt, x, v, a, wall, rho, drho, x_ref, wrap, period, origin, ip)
+    best0 = best1 = 0.0
+    for b in range(nb):
+        best0 = max(best0, out[b, 0])
+        best1 = max(best1, out[b, 1])
+    return math.sqrt(best0), math.sqrt(best1)
+
+
+@njit(cache=True, error_model="numpy")
+def _fluid_states(start, stop, x, wall, nbr, count, wrap, fp, ip, rho, p):
+    """FLUID: density of every fluid particle by summation (Monaghan 1992): rho_i = sum_j m_j
+    W_ij (self term included, wall particles counted; under continuity density it is
+    integrated instead and left alone here), then its pressure (``pressure``). Wall particles
+    get both in WALLS."""
+    dim = x.shape[1]
     h, m, kid = fp[H], fp[MASS], ip[K_DENS]
     w0 = kernel_w(kid, dim, 0.0, h)
-    periodic = period.max() > 0.0
+    summation = ip[DENSITY] == DENSITY_SUMMATION
     h2 = h * h
-    for i in prange(n):
+    for i in range(start, stop):
         if wall[i]:
             continue
-        s = w0
-        for c in range(count[i]):
-            j = nbr[i, c]
-            d0, d1, d2 = separation(x, i, x, j, period, periodic)
-            r2 = d0 * d0 + d1 * d1 + d2 * d2
-            if r2 < h2:  # pairs in the lists' skin add exactly zero
-                s += kernel_w(kid, dim, math.sqrt(r2), h)
-        rho[i] = m * s
+        if summation:
+            s = w0
+            for c in range(count[i]):
+                j = nbr[i, c]
+                d0, d1, d2 = separation(x, i, x, j, wrap)
+                r2 = d0 * d0 + d1 * d1 + d2 * d2
+                if r2 < h2:  # pairs in the lists' skin add exactly zero
+                    s += kernel_w(kid, dim, math.sqrt(r2), h)
+            rho[i] = m * s
+        p[i] = pressure(rho[i], fp, ip)
 
 
-@njit(cache=True, parallel=True)
-def eos_pass(rho, fp, ip, p):
-    """Pressure from density: Tait p = k ((rho/rho0)^gamma - 1) with k = rho0 c0^2 / gamma
-    (Monaghan 1994, after Batchelor 1967), or linear p = k (rho - rho0) with k = c0^2
-    (Müller et al. 2003)."""
+@njit(cache=True, inline="always")
+def pressure(rho, fp, ip):
+    """Tait p = k ((rho/rho0)^gamma - 1) with k = rho0 c0^2 / gamma (Monaghan 1994, after
+    Batchelor 1967), or linear p = k (rho - rho0) with k = c0^2 (Müller et al. 2003); negative
+    pressures clamped to 0 where the case says so."""
     rho0, c0, gamma = fp[RHO0], fp[C0], fp[GAMMA]
-    for i in prange(rho.size):
-        if ip[EOS_KIND] == EOS_TAIT:
-            val = rho0 * c0 * c0 / gamma * ((rho[i] / rho0) ** gamma - 1.0)
-        else:
-            val = c0 * c0 * (rho[i] - rho0)
-        if ip[CLAMP] and val < 0.0:
-            val = 0.0
-        p[i] = val
+    if ip[EOS_KIND] == EOS_TAIT:
+        val = rho0 * c0 * c0 / gamma * ((rho / rho0) ** gamma - 1.0)
+    else:
+        val = c0 * c0 * (rho - rho0)
+    if ip[CLAMP] and val < 0.0:
+        val = 0.0
+    return val
 
 
-@njit(cache=True, parallel=True)
-def wall_pass(t, x, v, wall, rho, p, nbr, count, period, fp, ip, gravity, vb):
-    """Adami et al. (2012) wall particles: pressure p_w = (sum_f p_f W + g . sum_f rho_f
+@njit(cache=True, error_model="numpy")
+def _wall_states(start, stop, t, x, v, wall, rho, p, nbr, count, wrap, fp, ip, gravity, vb):
+    """WALLS: Adami et al. (2012) wall particles: pressure p_w = (sum_f p_f W + g . sum_f rho_f
     (x_w - x_f) W) / sum_f W (their eq. 27, wall at rest), density from the inverse EOS, and
     the no-slip velocity vb_w = -(sum_f v_f W)/(sum_f W) (eqs. 22-23). ``vb`` is the velocity
     a particle shows its neighbours in viscous terms (its own velocity for fluid)."""
-    n, dim = x.shape
+    dim = x.shape[1]
     h, kid = fp[H], ip[K_DENS]
-    gfac = gravity_factor(t, fp[RAMP]) if ip[HAS_GRAVITY] else 0.0
     rho0, c0, gamma = fp[RHO0], fp[C0], fp[GAMMA]
-    periodic = period.max() > 0.0
-    for i in prange(n):
+    gfac = gravity_factor(t, fp[RAMP]) if ip[HAS_GRAVITY] else 0.0
+    for i in range(start, stop):
         if not wall[i]:
             for k in range(dim):
                 vb[i, k] = v[i, k]
@@ -120,7 +159,7 @@ def wall_pass(t, x, v, wall, rho, p, nbr, count, period, fp, ip, gravity, vb):
             j = nbr[i, c]
             if wall[j]:
                 continue
-            x0, x1, x2 = separation(x, i, x, j, period, periodic)
+            x0, x1, x2 = separation(x, i, x, j, wrap)
             w = kernel_w(kid, dim, math.sqrt(x0 * x0 + x1 * x1 + x2 * x2), h)
             gx = gravity[0] * x0 + gravity[1] * x1 + (gravity[2] * x2 if dim == 3 else 0.0)
             sw += w
@@ -147,17 +186,18 @@ def wall_pass(t, x, v, wall, rho, p, nbr, count, period, fp, ip, gravity, vb):
 gravity_factor = njit(cache=True)(scene.gravity_factor)  # one definition, shared with other solvers
 
 
-@njit(cache=True, parallel=True)
-def force_pass(t, x, v, vb, wall, rho, p, nbr, count, period, fp, ip, gravity, body, lo, hi, walled, a, drho):
-    """Acceleration of every particle: gravity and a constant body force, pressure (the
-    one-sided form -(1/rho_i) sum_j V_j p_j grad W_ij, or the symmetric form of Monaghan 1992),
-    viscosity (Müller et al. 2003 with the viscosity-kernel Laplacian, Monaghan 1992
-    artificial viscosity, or Morris et al. 1997 eq. 8) and the wall penalty; with continuity
-    density also drho/dt (``drho``, see ``continuity_rate``)."""
-    n, dim = x.shape
+@njit(cache=True, error_model="numpy")
+def _accelerations(start, stop, t, x, v, vb, wall, rho, p, nbr, count, wrap, fp, ip, gravity, body, lo, hi, walled,
+                   a, drho):
+    """FORCES: acceleration of every fluid particle (per unit mass): gravity and a constant body
+    force, pressure (the one-sided form -(1/rho_i) sum_j V_j p_j grad W_ij, or the symmetric
+    form of Monaghan 1992), viscosity (Müller et al. 2003 with the viscosity-kernel Laplacian,
+    Monaghan 1992 artificial viscosity, or Morris et al. 1997 eq. 8) and the wall penalty; with
+    continuity density also drho/dt (``drho``, see ``continuity_rate``). Returns max |a|^2."""
+    dim = x.shape[1]
+    gfac = gravity_factor(t, fp[RAMP])
     h, m, c0, nu, alpha = fp[H], fp[MASS], fp[C0], fp[NU], fp[ALPHA]
     kp, kv = ip[K_PRES], ip[K_VISC]
-    gfac = gravity_factor(t, fp[RAMP])
     # Monaghan 1992's mu_ij and eta^2 = 0.01 h_s^2 take the smoothing length h_s, half our
     # support h, so a case's alpha means what it means in the literature (PySPH, DualSPHysics)
     hs = 0.5 * h
@@ -168,18 +208,18 @@ def force_pass(t, x, v, vb, wall, rho, p, nbr, count, period, fp, ip, gravity, b
     eps_morris = fp[ETA2] * hs * hs
     continuity = ip[DENSITY] == DENSITY_CONTINUITY
     diffusion = 2.0 * fp[DELTA] * hs * c0  # Molteni & Colagrossi 2009: delta h c0, h the smoothing length
-    periodic = period.max() > 0.0
     h2 = h * h
     # flags read once: loads from ip inside the pair loop are not hoisted by the compiler
     symmetric, visc_kind, free_slip = ip[PGRAD] == PGRAD_SYMMETRIC, ip[VISC_KIND], not ip[NO_SLIP]
-    for i in prange(n):
-        a0 = a1 = a2 = 0.0
-        dr = 0.0
+    amax2 = 0.0
+    for i in range(start, stop):
         if wall[i]:
             for k in range(dim):
                 a[i, k] = 0.0
             drho[i] = 0.0
             continue
+        a0 = a1 = a2 = 0.0
+        dr = 0.0
         if ip[HAS_GRAVITY]:
             a0 = gfac * gravity[0]
             a1 = gfac * gravity[1]
@@ -193,7 +233,7 @@ def force_pass(t, x, v, vb, wall, rho, p, nbr, count, period, fp, ip, gravity, b
         pi_r2 = p[i] / (rho[i] * rho[i])
         for c in range(count[i]):
             j = nbr[i, c]
-            x0, x1, x2 = separation(x, i, x, j, period, periodic)
+            x0, x1, x2 = separation(x, i, x, j, wrap)
             v0 = v[i, 0] - vb[j, 0]
             v1 = v[i, 1] - vb[j, 1]
             v2 = v[i, 2] - vb[j, 2] if dim == 3 else 0.0
@@ -249,6 +289,8 @@ def force_pass(t, x, v, vb, wall, rho, p, nbr, count, period, fp, ip, gravity, b
         if dim == 3:
             a[i, 2] = a2
         drho[i] = dr
+        amax2 = max(amax2, a0 * a0 + a1 * a1 + a2 * a2)
+    return amax2
 
 
 @njit(cache=True, inline="always")
@@ -277,25 +319,35 @@ def continuity_rate(i, j, x0, x1, x2, dw_r, v, wall, rho, m, diffusion, gfac, gr
     return out
 
 
-@njit(cache=True, parallel=True)
-def integrate_pass(x, v, a, wall, dt, period, origin, rho, drho, continuity):
-    """Symplectic Euler: v += a dt, then x += v dt (and rho += drho dt with continuity
-    density); wrap periodic axes. Walls stay put."""
-    n, dim = x.shape
-    for i in prange(n):
+@njit(cache=True, error_model="numpy")
+def _moves(start, stop, dt, x, v, a, wall, rho, drho, x_ref, wrap, period, origin, ip):
+    """MOVE: symplectic Euler, v += a dt, then x += v dt (and rho += drho dt with continuity
+    density); wrap periodic axes. Walls stay put. Returns max |v|^2 and the largest squared
+    displacement from ``x_ref``."""
+    dim = x.shape[1]
+    continuity = ip[DENSITY] == DENSITY_CONTINUITY
+    vmax2 = moved2 = 0.0
+    for i in range(start, stop):
         if wall[i]:
             continue
         if continuity:
             rho[i] += drho[i] * dt
+        v2 = 0.0
         for k in range(dim):
             v[i, k] += a[i, k] * dt
             x[i, k] += v[i, k] * dt
+            v2 += v[i, k] * v[i, k]
             if period[k] > 0.0:
                 x[i, k] = origin[k] + (x[i, k] - origin[k]) % period[k]
+        d0, d1, d2 = separation(x, i, x_ref, i, wrap)
+        vmax2 = max(vmax2, v2)
+        moved2 = max(moved2, d0 * d0 + d1 * d1 + d2 * d2)
+    return vmax2, moved2
 
 
 @njit(cache=True)
 def _max_norm(u):
+    """max_i |u_i| (the first step's |v|max; MOVE returns it for the next)."""
     best = 0.0
     for i in range(u.shape[0]):
         s = 0.0
@@ -339,15 +391,10 @@ def rebuild(x, v, rho, ids, wall, fp, period, origin, mask, maxnb):
     edge, ncell = grid(reach, period)
     cells, buckets = hash_particles(x, origin, edge, ncell, mask)
     order, start = counting_sort(buckets, mask + 1)
-    x[:] = x[order]
-    v[:] = v[order]
-    rho[:] = rho[order]  # state under continuity density; recomputed under summation
-    ids[:] = ids[order]
-    wall[:] = wall[order]
-    cells = cells[order]
+    cells = _reorder(order, x, v, rho, ids, wall, cells)
     nbr = np.empty((n, maxnb), dtype=np.int32)
     count = np.empty(n, dtype=np.int64)
-    # walls only ever sum over fluid (wall_pass): search from the fluid side and transpose,
+    # walls only ever sum over fluid (WALLS): search from the fluid side and transpose,
     # which in the 3D dam break (5 wall particles per fluid one) skips most of the search
     worst = find_neighbors(x, cells, start, mask, ncell, period, reach, maxnb, nbr, count, wall)
     worst = max(worst, transpose_into(nbr, count, wall, maxnb))
@@ -360,32 +407,52 @@ def rebuild(x, v, rho, ids, wall, fp, period, origin, mask, maxnb):
 
 
 @njit(cache=True)
-def update_fields(t, x, v, vb, wall, rho, p, nbr, count, fp, ip, gravity, period):
-    """Density (fluid; by summation, else it is integrated), EOS, then the wall particles'
-    pressure, density and velocity."""
-    if ip[DENSITY] == DENSITY_SUMMATION:
-        density_pass(x, wall, nbr, count, period, fp, ip, rho)
-    eos_pass(rho, fp, ip, p)
-    wall_pass(t, x, v, wall, rho, p, nbr, count, period, fp, ip, gravity, vb)
-
-
-@njit(cache=True, parallel=True)
-def max_displacement(x, x_ref, period):
-    n = x.shape[0]
-    periodic = period.max() > 0.0
-    best = 0.0
-    for i in prange(n):
-        d0, d1, d2 = separation(x, i, x_ref, i, period, periodic)
-        best = max(best, d0 * d0 + d1 * d1 + d2 * d2)
-    return math.sqrt(best)
+def _reorder(order, x, v, rho, ids, wall, cells):
+    """Particle arrays permuted in place into ``order`` (rho too: it is state under continuity
+    density); returns ``cells`` permuted. Plain loops: ``x[:] = x[order]`` costs seconds of
+    compile for its broadcasting checks."""
+    x0, v0, rho0, ids0, wall0 = x.copy(), v.copy(), rho.copy(), ids.copy(), wall.copy()
+    out = np.empty_like(cells)
+    for new in range(order.size):
+        old = order[new]
+        for k in range(x.shape[1]):
+            x[new, k] = x0[old, k]
+            v[new, k] = v0[old, k]
+        for k in range(3):
+            out[new, k] = cells[old, k]
+        rho[new] = rho0[old]
+        ids[new] = ids0[old]
+        wall[new] = wall0[old]
+    return out
 
 
 @njit(cache=True)
-def prepare(t, x, v, vb, wall, rho, p, ids, x_ref, fp, ip, gravity, period, origin, mask, maxnb):
+def _copy(src, dst):
+    """dst[:] = src for (n, d) arrays, without the broadcasting checks that cost seconds to compile."""
+    for i in range(src.shape[0]):
+        for k in range(src.shape[1]):
+            dst[i, k] = src[i, k]
+
+
+@njit(cache=True)
+def update_fields(t, x, v, vb, a, drho, wall, rho, p, nbr, count, x_ref, fp, ip, gravity, body, lo, hi, walled, period,
+                  origin):
+    """Fluid density (by summation, else it is integrated) and pressure, then the wall
+    particles' pressure, density and velocity."""
+    in_parallel(np.int64(FLUID), t, 0.0, x, v, vb, a, drho, wall, rho, p, nbr, count, x_ref, fp, ip, gravity, body, lo, hi, walled,
+                period, origin)
+    in_parallel(np.int64(WALLS), t, 0.0, x, v, vb, a, drho, wall, rho, p, nbr, count, x_ref, fp, ip, gravity, body, lo, hi, walled,
+                period, origin)
+
+
+@njit(cache=True)
+def prepare(t, x, v, vb, a, drho, wall, rho, p, ids, x_ref, fp, ip, gravity, body, lo, hi, walled, period, origin, mask,
+            maxnb):
     """Lists, bucket order and fields of a fresh state: establishes what ``advance_to`` keeps."""
     nbr, count, maxnb = rebuild(x, v, rho, ids, wall, fp, period, origin, mask, maxnb)
-    x_ref[:] = x
-    update_fields(t, x, v, vb, wall, rho, p, nbr, count, fp, ip, gravity, period)
+    _copy(x, x_ref)
+    update_fields(t, x, v, vb, a, drho, wall, rho, p, nbr, count, x_ref, fp, ip, gravity, body, lo, hi, walled, period,
+                  origin)
     return nbr, count, maxnb
 
 
@@ -402,23 +469,25 @@ def advance_to(t, t_end, max_steps, x, v, vb, a, drho, wall, rho, p, ids, nbr, c
     """
     steps = 0
     status = OK
+    vmax = _max_norm(v)
     while steps < max_steps and t < t_end:
-        force_pass(t, x, v, vb, wall, rho, p, nbr, count, period, fp, ip, gravity, body, lo, hi, walled, a, drho)
-        vmax = _max_norm(v)
-        amax = _max_norm(a)
+        amax = in_parallel(np.int64(FORCES), t, 0.0, x, v, vb, a, drho, wall, rho, p, nbr, count, x_ref, fp, ip, gravity, body, lo,
+                           hi, walled, period, origin)[0]
         if not (math.isfinite(vmax) and math.isfinite(amax)):
             status = NONFINITE
             break
         dt, lim = time_step(vmax, amax, fp, ip)
         if t + dt >= t_end:
             dt, lim = t_end - t, LIM_OUTPUT
-        integrate_pass(x, v, a, wall, dt, period, origin, rho, drho, ip[DENSITY] == DENSITY_CONTINUITY)
+        vmax, moved = in_parallel(np.int64(MOVE), t, dt, x, v, vb, a, drho, wall, rho, p, nbr, count, x_ref, fp, ip, gravity, body,
+                                  lo, hi, walled, period, origin)
         t = t_end if lim == LIM_OUTPUT else t + dt
         dt_log[steps] = dt
         limiter_counts[lim] += 1
         steps += 1
-        if max_displacement(x, x_ref, period) > 0.5 * SKIN * fp[H]:
+        if moved > 0.5 * SKIN * fp[H]:
             nbr, count, maxnb = rebuild(x, v, rho, ids, wall, fp, period, origin, mask, maxnb)
-            x_ref[:] = x
-        update_fields(t, x, v, vb, wall, rho, p, nbr, count, fp, ip, gravity, period)
+            _copy(x, x_ref)
+        update_fields(t, x, v, vb, a, drho, wall, rho, p, nbr, count, x_ref, fp, ip, gravity, body, lo, hi, walled, period,
+                      origin)
     return t, steps, status, maxnb, nbr, count

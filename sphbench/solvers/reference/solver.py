@@ -143,15 +143,15 @@ class ReferenceSolver:
         self._stats.compile_s = time.perf_counter() - tic
 
     def _fields(self):
-        return (self.x, self.v, self.vb, self.wall, self.rho, self.p, self.ids, self.x_ref)
+        return (self.x, self.v, self.vb, self.a, self.drho, self.wall, self.rho, self.p, self.ids, self.x_ref)
 
-    def _prepare(self, x, v, vb, wall, rho, p, ids, x_ref):
-        return ph.prepare(self.t, x, v, vb, wall, rho, p, ids, x_ref, self.fp, self.ip, self.gravity,
-                          self.period, self.origin, self.mask, self.maxnb)
+    def _prepare(self, x, v, vb, a, drho, wall, rho, p, ids, x_ref):
+        return ph.prepare(self.t, x, v, vb, a, drho, wall, rho, p, ids, x_ref, self.fp, self.ip, self.gravity, self.body,
+                          self.lo, self.hi, self.walled, self.period, self.origin, self.mask, self.maxnb)
 
-    def _advance_to(self, t_end, max_steps, x, v, vb, wall, rho, p, ids, x_ref, a, nbr, count, lim):
+    def _advance_to(self, t_end, max_steps, x, v, vb, a, drho, wall, rho, p, ids, x_ref, nbr, count, lim):
         """At most as many steps as the dt log holds (the compiled loop does not check bounds)."""
-        return ph.advance_to(self.t, t_end, min(max_steps, self._dt_buf.size), x, v, vb, a, self.drho, wall, rho, p,
+        return ph.advance_to(self.t, t_end, min(max_steps, self._dt_buf.size), x, v, vb, a, drho, wall, rho, p,
                              ids, nbr, count, x_ref,
                              self.fp, self.ip, self.gravity, self.body, self.lo, self.hi, self.walled,
                              self.period, self.origin, self.mask, self.maxnb, self._dt_buf, lim)
@@ -161,7 +161,7 @@ class ReferenceSolver:
         then build the lists and fields of the initial state."""
         copies = [arr.copy() for arr in self._fields()]
         nbr, count, _ = self._prepare(*copies)
-        self._advance_to(1e-12, 1, *copies, self.a.copy(), nbr, count, self._lim.copy())
+        self._advance_to(1e-12, 1, *copies, nbr, count, self._lim.copy())
         self.nbr, self.count, self.maxnb = self._prepare(*self._fields())
 
     def advance(self, t: float, monitor=None) -> Frame:
@@ -171,7 +171,7 @@ class ReferenceSolver:
         try:
             while self.t < t:
                 self.t, steps, status, self.maxnb, self.nbr, self.count = self._advance_to(
-                    t, self.chunk, *self._fields(), self.a, self.nbr, self.count, self._lim)
+                    t, self.chunk, *self._fields(), self.nbr, self.count, self._lim)
                 if steps:
                     self._record(self._dt_buf[:steps])
                 if status == ph.NONFINITE:
