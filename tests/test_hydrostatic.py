@@ -51,6 +51,18 @@ def test_vtk_series_reads_back(short_run):
     assert mesh.point_data["velocity"].shape == (mesh.points.shape[0], 3)
     assert {"velocity", "density", "pressure"} <= set(mesh.point_data)
     assert mesh.point_data["pressure"].max() > 0.5 * 1000 * 9.81 * 1.0
+    # and VTK's own reader (ParaView's) sees the same points and fields
+    import vtk
+    from vtk.util.numpy_support import vtk_to_numpy
+
+    reader = vtk.vtkXMLUnstructuredGridReader()
+    reader.SetFileName(str(frames[-1]))
+    reader.Update()
+    grid = reader.GetOutput()
+    assert grid.GetNumberOfCells() == mesh.points.shape[0]
+    np.testing.assert_array_equal(vtk_to_numpy(grid.GetPoints().GetData()), mesh.points)
+    np.testing.assert_array_equal(vtk_to_numpy(grid.GetPointData().GetArray("pressure")), mesh.point_data["pressure"])
+    assert grid.GetFieldData().GetArray("TimeValue").GetValue(0) == 1.5  # its time (time.end), without the .pvd
 
 
 @pytest.mark.parametrize("over", [[], ["geometry.fluid_height=0.6"], ["physics.gravity=[0, -3.7]"],
