@@ -1,7 +1,5 @@
 """Hard cases end in verdicts, budgets end runs cleanly, and the stability map."""
 
-import time
-
 import numpy as np
 import pytest
 import xarray as xr
@@ -20,13 +18,16 @@ def test_there_are_hard_cases_of_every_kind_asked_for():
 
 
 def test_stiff_dt_is_unstable_quickly_with_one_line(tmp_path, capsys):
-    tic = time.perf_counter()
     code = cli.main(["run", "hydrostatic_stiff_dt", "--quiet", "--out", str(tmp_path)])
-    assert code == 2 and time.perf_counter() - tic < 60
+    assert code == 2
     out = capsys.readouterr().out
     assert [line for line in out.splitlines() if line.startswith("unstable: ") and " at t = " in line]
     path, = tmp_path.glob("runs/hydrostatic_stiff_dt/reference/*/results.nc")
-    assert xr.open_dataset(path).attrs["status"].startswith("unstable: ")
+    ds = xr.open_dataset(path)
+    assert ds.attrs["status"].startswith("unstable: ")
+    # caught early, not run on to the end: fewer than half the steps the run was to take at its
+    # largest dt (133 of 600 here; a count, not a clock)
+    assert ds.attrs["steps"] < 0.5 * case_mod.load("hydrostatic_stiff_dt")["time.end"] / ds["dt"].values.max()
 
 
 def test_step_budget_ends_a_run_as_failed(tmp_path, capsys):
