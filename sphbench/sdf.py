@@ -37,10 +37,12 @@ def box_container_sdf(x, lo, hi, walled):
 
 @njit(cache=True)
 def _box_phi_many(x, lo, hi, walled):
-    out = np.empty(x.shape[0])
+    """phi and the nearest wall's axis of each point."""
+    phi = np.empty(x.shape[0])
+    axis = np.empty(x.shape[0], dtype=np.int64)
     for i in range(x.shape[0]):
-        out[i] = box_container_sdf(x[i], lo, hi, walled)[0]
-    return out
+        phi[i], axis[i], _ = box_container_sdf(x[i], lo, hi, walled)
+    return phi, axis
 
 
 @dataclass(frozen=True)
@@ -53,4 +55,8 @@ class BoxContainer:
 
     def phi(self, x: np.ndarray) -> np.ndarray:
         """Signed distance to the nearest wall for points x (n, d)."""
-        return _box_phi_many(np.ascontiguousarray(x, dtype=np.float64), self.lo, self.hi, self.walled)
+        return _box_phi_many(np.ascontiguousarray(x, dtype=np.float64), self.lo, self.hi, self.walled)[0]
+
+    def wall_axis(self, x: np.ndarray) -> np.ndarray:
+        """For points x (n, d), the axis along which the nearest wall's normal points."""
+        return _box_phi_many(np.ascontiguousarray(x, dtype=np.float64), self.lo, self.hi, self.walled)[1]

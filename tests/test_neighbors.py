@@ -73,7 +73,7 @@ def test_skipped_particles_get_their_searched_neighbours_by_transposition(dim, m
     x = rng.random((800, dim))
     h = 0.1 if dim == 2 else 0.2
     cl = CellList(x, h)
-    skip = rng.random(len(x)) < 0.6
+    skip = (rng.random(len(x)) < 0.6).astype(np.int8)  # the solver passes its int8 wall array
     n = len(x)
     nbr, count = np.empty((n, maxnb), np.int64), np.empty(n, np.int64)
     worst = find_neighbors(cl.positions, cl.cells, cl.start, cl.mask, cl.ncell, cl.period, h, maxnb, nbr, count, skip)
@@ -107,7 +107,7 @@ def test_reference_lists_reach_past_the_support(dim, periodic):
     fp = np.zeros(ph.N_FLOAT)
     fp[ph.H] = h
     period = box if periodic else np.zeros(dim)
-    wall = np.zeros(n, dtype=np.bool_)
+    wall = np.zeros(n, dtype=np.int8)
     nbr, count, _ = ph.rebuild(x, np.zeros_like(x), np.zeros(n), np.arange(n), wall, fp, period, np.zeros(dim),
                                table_size(n) - 1, 64)
     got = {(min(i, int(j)), max(i, int(j))) for i in range(n) for j in nbr[i, :count[i]]}

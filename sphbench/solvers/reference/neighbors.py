@@ -228,7 +228,7 @@ class CellList:
             nbr = np.empty((n, maxnb), dtype=np.int64)
             count = np.empty(n, dtype=np.int64)
             worst = find_neighbors(self.positions, self.cells, self.start, self.mask,
-                                   self.ncell, self.period, self.h, maxnb, nbr, count, np.zeros(n, np.bool_))
+                                   self.ncell, self.period, self.h, maxnb, nbr, count, np.zeros(n, np.int8))
             if worst <= maxnb:
                 return nbr, count
             maxnb = int(worst * 1.25) + 1

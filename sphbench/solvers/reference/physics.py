@@ -28,7 +28,9 @@ column of the hydrostatic case is unstable along its walls (pressure error 0.30)
 penalty force cannot give no-slip: it only pushes along the wall normal.
 
 The state arrays (fluid and wall particles together) are kept in neighbour-search (bucket)
-order; ``ids`` maps back to the scene's order (fluid first, then walls).
+order; ``ids`` maps back to the scene's order (fluid first, then walls). ``wall`` is 0 for a
+fluid particle and 1 + the axis of its wall's normal for a wall particle (walls are static, so
+the free-slip term reads the normal instead of evaluating the box SDF per pair).
 """
 
 from __future__ import annotations
@@ -254,7 +256,7 @@ def _accelerations(start, stop, t, x, v, vb, wall, rho, p, nbr, count, wrap, fp,
             vdotx = v0 * x0 + v1 * x1 + v2 * x2
             if free_slip and wall[j]:  # free slip (module doc)
                 if visc == VISC_ARTIFICIAL:  # approach of i along the normal of j's wall, a static wall
-                    j_axis = box_container_sdf(x[j], lo, hi, walled)[1]
+                    j_axis = wall[j] - 1
                     vdotx = v[i, j_axis] * (x0 if j_axis == 0 else (x1 if j_axis == 1 else x2))
                 else:
                     visc = VISC_NONE

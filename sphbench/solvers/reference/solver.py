@@ -127,8 +127,9 @@ class ReferenceSolver:
         self.vb = self.v.copy()
         self.a = np.zeros_like(self.x)
         self.drho = np.zeros(len(self.x))
-        self.wall = np.zeros(n, dtype=np.bool_)
-        self.wall[nf:] = True
+        # 0 for fluid; a wall particle holds 1 + the axis of its wall's normal (static walls)
+        self.wall = np.zeros(n, dtype=np.int8)
+        self.wall[nf:] = 1 + box.wall_axis(walls)
         self.rho = np.full(n, eos.rho0)
         self.p = np.zeros(n)
         self.ids = np.arange(n, dtype=np.int64)
