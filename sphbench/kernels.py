@@ -41,7 +41,9 @@ def _norm(kid, dim, h):
     """The factor K that W, dW/dr and the Laplacian of kernel ``kid`` carry (support radius h)."""
     hhh = h * h * h
     if kid == POLY6:  # Müller et al. 2003: 315/(64 pi h^9) in 3D; the 2D constant is derived
-        return 4.0 / (PI * (hhh * h * h * h * h * h)) if dim == 2 else 315.0 / (64.0 * PI * (hhh * h * h * h * h * h * h))
+        if dim == 2:
+            return 4.0 / (PI * (hhh * h * h * h * h * h))
+        return 315.0 / (64.0 * PI * (hhh * h * h * h * h * h * h))
     if kid == SPIKY:  # Müller et al. 2003: 15/(pi h^6) in 3D; the 2D constant is derived
         return 10.0 / (PI * (hhh * h * h)) if dim == 2 else 15.0 / (PI * (hhh * h * h * h))
     if kid == VISCOSITY:  # Müller et al. 2003: 15/(2 pi h^3) in 3D; the 2D constant is derived

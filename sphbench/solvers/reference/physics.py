@@ -441,10 +441,10 @@ def update_fields(t, x, v, vb, a, drho, wall, rho, p, nbr, count, x_ref, fp, ip,
                   origin):
     """Fluid density (by summation, else it is integrated) and pressure, then the wall
     particles' pressure, density and velocity."""
-    in_parallel(np.int64(FLUID), t, 0.0, x, v, vb, a, drho, wall, rho, p, nbr, count, x_ref, fp, ip, gravity, body, lo, hi, walled,
-                period, origin)
-    in_parallel(np.int64(WALLS), t, 0.0, x, v, vb, a, drho, wall, rho, p, nbr, count, x_ref, fp, ip, gravity, body, lo, hi, walled,
-                period, origin)
+    in_parallel(np.int64(FLUID), t, 0.0, x, v, vb, a, drho, wall, rho, p, nbr, count, x_ref, fp, ip, gravity, body,
+                lo, hi, walled, period, origin)
+    in_parallel(np.int64(WALLS), t, 0.0, x, v, vb, a, drho, wall, rho, p, nbr, count, x_ref, fp, ip, gravity, body,
+                lo, hi, walled, period, origin)
 
 
 @njit(cache=True)
@@ -473,16 +473,16 @@ def advance_to(t, t_end, max_steps, x, v, vb, a, drho, wall, rho, p, ids, nbr, c
     status = OK
     vmax = _max_norm(v)
     while steps < max_steps and t < t_end:
-        amax = in_parallel(np.int64(FORCES), t, 0.0, x, v, vb, a, drho, wall, rho, p, nbr, count, x_ref, fp, ip, gravity, body, lo,
-                           hi, walled, period, origin)[0]
+        amax = in_parallel(np.int64(FORCES), t, 0.0, x, v, vb, a, drho, wall, rho, p, nbr, count, x_ref, fp, ip,
+                           gravity, body, lo, hi, walled, period, origin)[0]
         if not (math.isfinite(vmax) and math.isfinite(amax)):
             status = NONFINITE
             break
         dt, lim = time_step(vmax, amax, fp, ip)
         if t + dt >= t_end:
             dt, lim = t_end - t, LIM_OUTPUT
-        vmax, moved = in_parallel(np.int64(MOVE), t, dt, x, v, vb, a, drho, wall, rho, p, nbr, count, x_ref, fp, ip, gravity, body,
-                                  lo, hi, walled, period, origin)
+        vmax, moved = in_parallel(np.int64(MOVE), t, dt, x, v, vb, a, drho, wall, rho, p, nbr, count, x_ref, fp, ip,
+                                  gravity, body, lo, hi, walled, period, origin)
         t = t_end if lim == LIM_OUTPUT else t + dt
         dt_log[steps] = dt
         limiter_counts[lim] += 1
@@ -490,6 +490,6 @@ def advance_to(t, t_end, max_steps, x, v, vb, a, drho, wall, rho, p, ids, nbr, c
         if moved > 0.5 * SKIN * fp[H]:
             nbr, count, maxnb = rebuild(x, v, rho, ids, wall, fp, period, origin, mask, maxnb)
             _copy(x, x_ref)
-        update_fields(t, x, v, vb, a, drho, wall, rho, p, nbr, count, x_ref, fp, ip, gravity, body, lo, hi, walled, period,
-                      origin)
+        update_fields(t, x, v, vb, a, drho, wall, rho, p, nbr, count, x_ref, fp, ip, gravity, body, lo, hi, walled,
+                      period, origin)
     return t, steps, status, maxnb, nbr, count
