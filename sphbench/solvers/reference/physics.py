@@ -174,7 +174,9 @@ def _wall_states(start, stop, t, x, v, wall, rho, p, nbr, count, wrap, fp, ip, g
         if ip[CLAMP] and pw < 0.0:
             pw = 0.0
         p[i] = pw
-        if ip[EOS_KIND] == EOS_TAIT:  # inverse of the Tait EOS
+        if pw == 0.0:  # both inverses give rho0 exactly: most wall particles of a 3D tank are dry, and pow is slow
+            rho[i] = rho0
+        elif ip[EOS_KIND] == EOS_TAIT:  # inverse of the Tait EOS
             rho[i] = rho0 * (pw * gamma / (rho0 * c0 * c0) + 1.0) ** (1.0 / gamma)
         else:  # inverse of the linear EOS
             rho[i] = rho0 + pw / (c0 * c0)
