@@ -56,9 +56,9 @@ def write_points_vtu(path, points: np.ndarray, fields: dict[str, np.ndarray], ti
     arrays = [("Points", None, np.ascontiguousarray(points, "<f8"))]
     cells = [("connectivity", np.arange(n, dtype="<i8")), ("offsets", np.arange(1, n + 1, dtype="<i8")),
              ("types", np.full(n, _VTK_VERTEX, dtype="u1"))]
-    arrays += [(None, name, a) for name, a in cells]
+    arrays += [("Cells", name, a) for name, a in cells]
     arrays += [("PointData", name, np.ascontiguousarray(a, "<f8")) for name, a in fields.items()]
-    xml, offset = {"Points": [], None: [], "PointData": []}, 0
+    xml, offset = {"Points": [], "Cells": [], "PointData": []}, 0
     for group, name, a in arrays:
         vtk_type = {"f8": "Float64", "i8": "Int64", "u1": "UInt8"}[a.dtype.str[1:]]
         comps = f' NumberOfComponents="{a.shape[1]}"' if a.ndim == 2 else ""
@@ -69,7 +69,7 @@ def write_points_vtu(path, points: np.ndarray, fields: dict[str, np.ndarray], ti
              f'format="ascii">{float(time)!r}</DataArray></FieldData>\n')
     head = ('<?xml version="1.0"?>\n<VTKFile type="UnstructuredGrid" version="1.0" byte_order="LittleEndian" '
             f'header_type="UInt64">\n<UnstructuredGrid>\n{field}<Piece NumberOfPoints="{n}" NumberOfCells="{n}">\n'
-            f'<Points>{"".join(xml["Points"])}</Points>\n<Cells>{"".join(xml[None])}</Cells>\n'
+            f'<Points>{"".join(xml["Points"])}</Points>\n<Cells>{"".join(xml["Cells"])}</Cells>\n'
             f'<PointData>{"".join(xml["PointData"])}</PointData>\n</Piece>\n</UnstructuredGrid>\n'
             '<AppendedData encoding="raw">\n_')
     with open(path, "wb") as f:
