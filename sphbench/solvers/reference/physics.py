@@ -215,6 +215,7 @@ def _accelerations(start, stop, t, x, v, vb, wall, rho, p, nbr, count, wrap, fp,
     h2 = h * h
     # flags read once: loads from ip inside the pair loop are not hoisted by the compiler
     symmetric, visc_kind, free_slip = ip[PGRAD] == PGRAD_SYMMETRIC, ip[VISC_KIND], not ip[NO_SLIP]
+    penalty = ip[PENALTY] != 0  # the box SDF only where the scene has penalty walls
     amax2 = 0.0
     for i in range(start, stop):
         if wall[i]:
@@ -279,15 +280,16 @@ def _accelerations(start, stop, t, x, v, vb, wall, rho, p, nbr, count, wrap, fp,
                 a0 -= lap * v0
                 a1 -= lap * v1
                 a2 -= lap * v2
-        phi, w_axis, sign = box_container_sdf(x[i], lo, hi, walled)
-        if ip[PENALTY] and phi < fp[RP]:  # wall penalty per unit mass: k_s (r_i - phi) grad(phi)
-            pen = fp[KS] * (fp[RP] - phi) * sign
-            if w_axis == 0:
-                a0 += pen
-            elif w_axis == 1:
-                a1 += pen
-            else:
-                a2 += pen
+        if penalty:  # wall penalty per unit mass: k_s (r_i - phi) grad(phi), within r_i of a wall
+            phi, w_axis, sign = box_container_sdf(x[i], lo, hi, walled)
+            if phi < fp[RP]:
+                pen = fp[KS] * (fp[RP] - phi) * sign
+                if w_axis == 0:
+                    a0 += pen
+                elif w_axis == 1:
+                    a1 += pen
+                else:
+                    a2 += pen
         a[i, 0] = a0
         a[i, 1] = a1
         if dim == 3:
