@@ -57,6 +57,8 @@ def _norm(kid, dim, h):
 @njit(cache=True, inline="always")
 def kernel_w(kid, dim, r, h):
     """Kernel value W(r, h)."""
+    if kid == WENDLAND_C2:
+        return _wendland_w(_norm(kid, dim, h), r * (1.0 / h))
     if r >= h:
         return 0.0
     k = _norm(kid, dim, h)
@@ -72,16 +74,26 @@ def kernel_w(kid, dim, r, h):
         if r == 0.0:
             return math.inf
         return k * (-(r * r * r) / (2.0 * (h * h * h)) + r * r / (h * h) + h / (2.0 * r) - 1.0)
-    if kid == CUBIC:
-        if q <= 0.5:
-            return k * (6.0 * ((q * q * q) - q * q) + 1.0)
-        return k * 2.0 * (u * u * u)
+    if q <= 0.5:  # CUBIC
+        return k * (6.0 * ((q * q * q) - q * q) + 1.0)
+    return k * 2.0 * (u * u * u)
+
+
+# Wendland C2 (every standard case but Poiseuille) is written without a branch on r < h: the
+# pair loops evaluate every pair of their lists, those in the skin too (exactly 0 here), and a
+# branch on it is one the processor mispredicts. q = r (1/h): the reciprocal is hoisted out
+# of a pair loop, a division is not.
+@njit(cache=True, inline="always")
+def _wendland_w(k, q):
+    u = max(1.0 - q, 0.0)
     return k * (u * u * u * u) * (1.0 + 4.0 * q)
 
 
 @njit(cache=True, inline="always")
 def kernel_dw(kid, dim, r, h):
     """Radial derivative dW/dr; the gradient is dW/dr * x / r."""
+    if kid == WENDLAND_C2:
+        return _wendland_dw_r(_norm(kid, dim, h), r, h) * r
     if r >= h:
         return 0.0
     k = _norm(kid, dim, h)
@@ -97,11 +109,24 @@ def kernel_dw(kid, dim, r, h):
         if r == 0.0:
             return -math.inf
         return k * (-1.5 * r * r / (h * h * h) + 2.0 * r / (h * h) - h / (2.0 * r * r))
-    if kid == CUBIC:
-        if q <= 0.5:
-            return k / h * (18.0 * q * q - 12.0 * q)
-        return -k / h * 6.0 * (u * u)
-    return -k / h * 20.0 * q * (u * u * u)
+    if q <= 0.5:  # CUBIC
+        return k / h * (18.0 * q * q - 12.0 * q)
+    return -k / h * 6.0 * (u * u)
+
+
+@njit(cache=True, inline="always")
+def kernel_dw_r(kid, dim, r, h):
+    """(dW/dr) / r, so grad W = kernel_dw_r * x; r > 0. Wendland C2's is -20 K u^3 / h^2 with
+    u = 1 - r/h: no division by r, and no branch (see ``_wendland_w``)."""
+    if kid == WENDLAND_C2:
+        return _wendland_dw_r(_norm(kid, dim, h), r, h)
+    return kernel_dw(kid, dim, r, h) / r
+
+
+@njit(cache=True, inline="always")
+def _wendland_dw_r(k, r, h):
+    u = max(1.0 - r * (1.0 / h), 0.0)
+    return -20.0 * k * (1.0 / (h * h)) * (u * u * u)
 
 
 @njit(cache=True, inline="always")

@@ -41,7 +41,7 @@ import numpy as np
 from numba import njit, prange
 
 from ... import scene
-from ...kernels import kernel_dw, kernel_lap, kernel_w
+from ...kernels import kernel_dw_r, kernel_lap, kernel_w
 from .neighbors import counting_sort, find_neighbors, grid, hash_particles, periodicity, separation, transpose_into
 from ...sdf import box_container_sdf
 
@@ -108,7 +108,6 @@ def _fluid_states(start, stop, x, wall, nbr, count, wrap, fp, ip, rho, p):
     h, m, kid = fp[H], fp[MASS], ip[K_DENS]
     w0 = kernel_w(kid, dim, 0.0, h)
     summation = ip[DENSITY] == DENSITY_SUMMATION
-    h2 = h * h
     for i in range(start, stop):
         if wall[i]:
             continue
@@ -117,9 +116,7 @@ def _fluid_states(start, stop, x, wall, nbr, count, wrap, fp, ip, rho, p):
             for c in range(count[i]):
                 j = nbr[i, c]
                 d0, d1, d2 = separation(x, i, x, j, wrap)
-                r2 = d0 * d0 + d1 * d1 + d2 * d2
-                if r2 < h2:  # pairs in the lists' skin add exactly zero
-                    s += kernel_w(kid, dim, math.sqrt(r2), h)
+                s += kernel_w(kid, dim, math.sqrt(d0 * d0 + d1 * d1 + d2 * d2), h)  # 0 in the lists' skin
             rho[i] = m * s
         p[i] = pressure(rho[i], fp, ip)
 
@@ -206,6 +203,7 @@ def _accelerations(start, stop, t, x, v, vb, wall, rho, p, nbr, count, wrap, fp,
     # support h, so a case's alpha means what it means in the literature (PySPH, DualSPHysics)
     hs = 0.5 * h
     eps = 0.01 * hs * hs
+    av = 2.0 * m * alpha * c0 * hs  # m alpha c0 h_s / (rho_ij = (rho_i + rho_j) / 2)
     # Morris et al. 1997's eta^2 = 0.01 h_s^2 (the default) leaves their viscous operator 0.8%
     # weak at every resolution (cubic, h/dx = 3, lattice sum), a floor that stops convergence at
     # fixed h/dx; particles keep r >~ dx apart, so a case may state a smaller one (viscosity.eta2)
@@ -243,12 +241,13 @@ def _accelerations(start, stop, t, x, v, vb, wall, rho, p, nbr, count, wrap, fp,
             v1 = v[i, 1] - vb[j, 1]
             v2 = v[i, 2] - vb[j, 2] if dim == 3 else 0.0
             r2 = x0 * x0 + x1 * x1 + x2 * x2
-            # pairs in the lists' skin (r >= h) contribute exactly zero to every term; coincident
-            # particles exert no directed force
-            if r2 >= h2 or r2 == 0.0:
+            # pairs in the lists' skin (r >= h) contribute exactly zero to every term: skipping
+            # them is a branch the processor mispredicts, slower than computing the zeros.
+            # Coincident particles exert no directed force.
+            if r2 == 0.0:
                 continue
             r = math.sqrt(r2)
-            dw_r = kernel_dw(kp, dim, r, h) / r  # grad W_ij = dw_r * x_ij
+            dw_r = kernel_dw_r(kp, dim, r, h)  # grad W_ij = dw_r * x_ij
             if continuity:
                 dr += continuity_rate(i, j, x0, x1, x2, dw_r, v, wall, rho, m, diffusion, gfac, gravity, fp, ip)
             if symmetric:  # Monaghan 1992 (ARA&A 30:543), momentum-conserving
@@ -263,9 +262,10 @@ def _accelerations(start, stop, t, x, v, vb, wall, rho, p, nbr, count, wrap, fp,
                     vdotx = v[i, j_axis] * (x0 if j_axis == 0 else (x1 if j_axis == 1 else x2))
                 else:
                     visc = VISC_NONE
-            if visc == VISC_ARTIFICIAL and vdotx < 0.0:  # Monaghan 1992 artificial viscosity (beta = 0)
-                mu = hs * vdotx / (r2 + eps)
-                coef += m * alpha * c0 * mu / (0.5 * (rho[i] + rho[j]))
+            if visc == VISC_ARTIFICIAL:  # Monaghan 1992 artificial viscosity (beta = 0), approaching pairs only
+                # alpha c0 mu_ij / rho_ij, mu_ij = h_s v.x / (r^2 + eps); min() rather than a
+                # branch on the approach, which half the pairs take in no predictable order
+                coef += av * min(vdotx, 0.0) / ((r2 + eps) * (rho[i] + rho[j]))
             if visc == VISC_MORRIS:  # Morris et al. 1997 eq. 8, mu = rho nu: (mu_i + mu_j)/(rho_i rho_j) = nu (1/rho_i + 1/rho_j)
                 mc = m * nu * (1.0 / rho[i] + 1.0 / rho[j]) * r * dw_r * r / (r2 + eps_morris)
                 a0 += mc * v0
