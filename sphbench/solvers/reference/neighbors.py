@@ -194,10 +194,10 @@ def _neighbors_of(i, pos, cells, start, mask, ncell, wrap, h2, noff, dim, maxnb,
             if j == i:
                 continue
             d0, d1, d2 = separation(pos, i, pos, j, wrap)
-            if d0 * d0 + d1 * d1 + d2 * d2 < h2:
-                if c < maxnb:
-                    nbr[i, c] = j
-                c += 1
+            # written always, kept by counting: the test is true for 1 candidate in 7, in no
+            # order a branch predictor learns; past maxnb the caller retries anyway
+            nbr[i, min(c, maxnb - 1)] = j
+            c += d0 * d0 + d1 * d1 + d2 * d2 < h2
     return c
 
 
