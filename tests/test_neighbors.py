@@ -28,6 +28,21 @@ def test_random_particles_match_kdtree(dim):
 
 
 @pytest.mark.parametrize("dim", [2, 3])
+def test_box_with_more_cells_than_the_table_wraps_correctly(dim):
+    """Clusters far apart: their bounding box holds far more cells than the hash table has
+    buckets, so cells share buckets (the row-major key wraps); the pairs must not change."""
+    from sphbench.solvers.reference.neighbors import CellList
+
+    rng = np.random.default_rng(3)
+    h = 0.05
+    x = np.vstack([c + 0.1 * rng.random((40, dim)) for c in rng.random((6, dim)) * 50.0])
+    key = CellList(x, h).key
+    box_cells = key[3] * key[4] * (np.ptp(np.floor((x[:, 2] - x[:, 2].min()) / h)) + 3 if dim == 3 else 1)
+    assert box_cells > 10 * (key[5] + 1)
+    assert neighbor_pairs(x, h) == brute_pairs(x, h) and len(brute_pairs(x, h)) > 100
+
+
+@pytest.mark.parametrize("dim", [2, 3])
 def test_particles_exactly_on_cell_borders(dim):
     """Lattice points at integer multiples of h sit on cell borders; pairs at r == h are not neighbours."""
     h = 0.25
@@ -76,7 +91,7 @@ def test_skipped_particles_get_their_searched_neighbours_by_transposition(dim, m
     skip = (rng.random(len(x)) < 0.6).astype(np.int8)  # the solver passes its int8 wall array
     n = len(x)
     nbr, count = np.empty((n, maxnb), np.int64), np.empty(n, np.int64)
-    worst = find_neighbors(cl.positions, cl.cells, cl.start, cl.mask, cl.ncell, cl.period, h, maxnb, nbr, count, skip)
+    worst = find_neighbors(cl.positions, cl.cells, cl.start, cl.key, cl.ncell, cl.period, h, maxnb, nbr, count, skip)
     worst = max(worst, transpose_into(nbr, count, skip, maxnb))
     pairs = brute_pairs(cl.positions, h)
     full = {i: set() for i in range(n)}

@@ -1,12 +1,19 @@
 """Neighbour search by spatial hashing.
 
 Space is cut into cells whose edge is at least the search radius (``grid``), so every pair
-closer than it lies in adjacent cells; each cell's integer coordinates are hashed into a
-table (Teschner et al. 2003, "Optimized spatial hashing for collision detection of
-deformable objects"), and particles are counting-sorted by bucket so a bucket's particles
-are contiguous. The neighbours of i are found in the 3^d cells around its own. Two cells can
-share a bucket; buckets are visited once each per particle and every candidate's distance
-is checked, so a collision costs time, never correctness.
+closer than it lies in adjacent cells; each cell's integer coordinates map to a bucket of a
+table, and particles are counting-sorted by bucket so a bucket's particles are contiguous.
+The neighbours of i are found in the 3^d cells around its own. Two cells can share a
+bucket; buckets are visited once each per particle and every candidate's distance is
+checked, so a collision costs time, never correctness.
+
+The bucket is the cell's row-major index within the particles' bounding box of cells, modulo
+the table size: the spatial hashing of Teschner et al. (2003, "Optimized spatial hashing for
+collision detection of deformable objects") with a linear key instead of their XOR of
+primes. Sorted by it, particles of one row of cells are contiguous in memory, so the
+neighbours of a particle sit in 3^(d-1) runs; with the XOR hash they were scattered over the
+whole array, and the 3D force pass spent most of its time waiting on memory. A box holding
+more cells than the table wraps around (collisions, as above).
 
 Periodic axes (``period[k] > 0``) wrap cell coordinates modulo the number of cells along
 that axis and use the minimum-image displacement; the period must be at least twice the
@@ -50,25 +57,37 @@ def grid(reach, period):
 
 
 @njit(cache=True, inline="always")
-def _bucket(c0, c1, c2, mask):
-    return ((c0 * 73856093) ^ (c1 * 19349663) ^ (c2 * 83492791)) & mask
+def _bucket(c0, c1, c2, key):
+    """Bucket of cell (c0, c1, c2): its row-major index in the box ``key`` describes
+    ([lowest cell - 1 per axis, rows along x, rows along y, table mask]), modulo the table."""
+    return ((c0 - key[0]) + key[3] * ((c1 - key[1]) + key[4] * (c2 - key[2]))) & key[5]
 
 
 @njit(cache=True)
 def hash_particles(pos, origin, edge, ncell, mask):
-    """Cell coordinates (n, 3) and bucket of each particle. Serial: a few ns per particle, a
-    few percent of a rebuild, where a parallel loop costs every first run a second of compile."""
+    """Cell coordinates (n, 3), the bucket key (``_bucket``) of their bounding box, padded by
+    one cell on each side so neighbour cells never alias occupied ones, and each particle's
+    bucket. Serial: a few ns per particle, a few percent of a rebuild, where a parallel loop
+    costs every first run a second of compile."""
     n, dim = pos.shape
     cells = np.zeros((n, 3), dtype=np.int64)
-    buckets = np.empty(n, dtype=np.int64)
+    lo = np.zeros(3, dtype=np.int64)
+    hi = np.zeros(3, dtype=np.int64)
     for i in range(n):
         for k in range(dim):
             c = int(np.floor((pos[i, k] - origin[k]) / edge[k]))
             if ncell[k] > 0:
                 c = c % ncell[k]
             cells[i, k] = c
-        buckets[i] = _bucket(cells[i, 0], cells[i, 1], cells[i, 2], mask)
-    return cells, buckets
+            if i == 0 or c < lo[k]:
+                lo[k] = c
+            if i == 0 or c > hi[k]:
+                hi[k] = c
+    key = np.array([lo[0] - 1, lo[1] - 1, lo[2] - 1, hi[0] - lo[0] + 3, hi[1] - lo[1] + 3, mask])
+    buckets = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        buckets[i] = _bucket(cells[i, 0], cells[i, 1], cells[i, 2], key)
+    return cells, key, buckets
 
 
 @njit(cache=True)
@@ -120,7 +139,7 @@ def separation(a, i, b, j, wrap):
 
 
 @njit(cache=True, inline="always")
-def _offset_bucket(cells, i, o, dim, ncell, mask):
+def _offset_bucket(cells, i, o, dim, ncell, key):
     """Bucket of the cell at offset number o (base-3 digits -1, 0, 1 per axis) from i's cell."""
     c0 = c1 = c2 = 0
     rem = o
@@ -135,15 +154,15 @@ def _offset_bucket(cells, i, o, dim, ncell, mask):
             c1 = ck
         else:
             c2 = ck
-    return _bucket(c0, c1, c2, mask)
+    return _bucket(c0, c1, c2, key)
 
 
 @njit(cache=True, parallel=True)
-def find_neighbors(pos, cells, start, mask, ncell, period, h, maxnb, nbr, count, skip):
+def find_neighbors(pos, cells, start, key, ncell, period, h, maxnb, nbr, count, skip):
     """Fill ``nbr[i, :count[i]]`` with the j != i within distance < h, for every i not in
     ``skip`` (count 0 there; ``transpose_into`` lists the skipped ones' searched neighbours).
 
-    ``pos`` and ``cells`` must be in bucket order (as ``start`` describes). Returns the
+    ``pos`` and ``cells`` must be in bucket order (as ``start`` and ``key`` describe). Returns the
     largest neighbour count seen; if it exceeds ``maxnb`` the lists are truncated and the
     caller must retry with a larger ``maxnb``.
     """
@@ -151,13 +170,13 @@ def find_neighbors(pos, cells, start, mask, ncell, period, h, maxnb, nbr, count,
     wrap = periodicity(period)
     worst = 0
     for chunk in prange((n + _CHUNK - 1) // _CHUNK):
-        worst = max(worst, _list_chunk(chunk * _CHUNK, min(n, (chunk + 1) * _CHUNK), pos, cells, start, mask, ncell,
+        worst = max(worst, _list_chunk(chunk * _CHUNK, min(n, (chunk + 1) * _CHUNK), pos, cells, start, key, ncell,
                                        wrap, h * h, maxnb, nbr, count, skip))
     return worst
 
 
 @njit(cache=True, error_model="numpy")
-def _list_chunk(first, stop, pos, cells, start, mask, ncell, wrap, h2, maxnb, nbr, count, skip):
+def _list_chunk(first, stop, pos, cells, start, key, ncell, wrap, h2, maxnb, nbr, count, skip):
     """``find_neighbors`` for particles first..stop-1, in a plain function: inlined into the
     parallel loop, the search costs numba's parfor passes seconds of compile. Returns the
     largest count."""
@@ -169,18 +188,18 @@ def _list_chunk(first, stop, pos, cells, start, mask, ncell, wrap, h2, maxnb, nb
         if skip[i]:
             count[i] = 0
             continue
-        c = _neighbors_of(i, pos, cells, start, mask, ncell, wrap, h2, noff, dim, maxnb, nbr, seen)
+        c = _neighbors_of(i, pos, cells, start, key, ncell, wrap, h2, noff, dim, maxnb, nbr, seen)
         count[i] = c
         worst = max(worst, c)
     return worst
 
 
 @njit(cache=True, inline="always")
-def _neighbors_of(i, pos, cells, start, mask, ncell, wrap, h2, noff, dim, maxnb, nbr, seen):
+def _neighbors_of(i, pos, cells, start, key, ncell, wrap, h2, noff, dim, maxnb, nbr, seen):
     nseen = 0
     c = 0
     for o in range(noff):
-        b = _offset_bucket(cells, i, o, dim, ncell, mask)
+        b = _offset_bucket(cells, i, o, dim, ncell, key)
         dup = False
         for s in range(nseen):
             if seen[s] == b:
@@ -216,7 +235,7 @@ class CellList:
             self.origin = np.zeros(dim)
         edge, self.ncell = grid(self.h, self.period)
         self.mask = table_size(n) - 1
-        cells, buckets = hash_particles(pos, self.origin, edge, self.ncell, self.mask)
+        cells, self.key, buckets = hash_particles(pos, self.origin, edge, self.ncell, self.mask)
         self.order, self.start = counting_sort(buckets, self.mask + 1)
         self.positions = pos[self.order]
         self.cells = cells[self.order]
@@ -227,7 +246,7 @@ class CellList:
         while True:
             nbr = np.empty((n, maxnb), dtype=np.int64)
             count = np.empty(n, dtype=np.int64)
-            worst = find_neighbors(self.positions, self.cells, self.start, self.mask,
+            worst = find_neighbors(self.positions, self.cells, self.start, self.key,
                                    self.ncell, self.period, self.h, maxnb, nbr, count, np.zeros(n, np.int8))
             if worst <= maxnb:
                 return nbr, count

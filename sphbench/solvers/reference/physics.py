@@ -395,19 +395,19 @@ def rebuild(x, v, rho, ids, wall, fp, period, origin, mask, maxnb):
     n = x.shape[0]
     reach = fp[H] * (1.0 + SKIN)
     edge, ncell = grid(reach, period)
-    cells, buckets = hash_particles(x, origin, edge, ncell, mask)
+    cells, key, buckets = hash_particles(x, origin, edge, ncell, mask)
     order, start = counting_sort(buckets, mask + 1)
     cells = _reorder(order, x, v, rho, ids, wall, cells)
     nbr = np.empty((n, maxnb), dtype=np.int32)
     count = np.empty(n, dtype=np.int64)
     # walls only ever sum over fluid (WALLS): search from the fluid side and transpose,
     # which in the 3D dam break (5 wall particles per fluid one) skips most of the search
-    worst = find_neighbors(x, cells, start, mask, ncell, period, reach, maxnb, nbr, count, wall)
+    worst = find_neighbors(x, cells, start, key, ncell, period, reach, maxnb, nbr, count, wall)
     worst = max(worst, transpose_into(nbr, count, wall, maxnb))
     if worst > maxnb:
         maxnb = int(worst * 1.25) + 1
         nbr = np.empty((n, maxnb), dtype=np.int32)
-        find_neighbors(x, cells, start, mask, ncell, period, reach, maxnb, nbr, count, wall)
+        find_neighbors(x, cells, start, key, ncell, period, reach, maxnb, nbr, count, wall)
         transpose_into(nbr, count, wall, maxnb)
     return nbr, count, maxnb
 
