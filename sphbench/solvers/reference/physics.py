@@ -210,7 +210,6 @@ def _accelerations(start, stop, t, x, v, vb, wall, rho, p, nbr, count, wrap, fp,
     eps_morris = fp[ETA2] * hs * hs
     continuity = ip[DENSITY] == DENSITY_CONTINUITY
     diffusion = 2.0 * fp[DELTA] * hs * c0  # Molteni & Colagrossi 2009: delta h c0, h the smoothing length
-    h2 = h * h
     # flags read once: loads from ip inside the pair loop are not hoisted by the compiler
     symmetric, visc_kind, free_slip = ip[PGRAD] == PGRAD_SYMMETRIC, ip[VISC_KIND], not ip[NO_SLIP]
     penalty = ip[PENALTY] != 0  # the box SDF only where the scene has penalty walls
