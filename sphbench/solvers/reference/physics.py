@@ -151,6 +151,8 @@ def _wall_states(start, stop, t, x, v, wall, rho, p, nbr, count, wrap, fp, ip, g
             for k in range(dim):
                 vb[i, k] = v[i, k]
             continue
+        if count[i] == 0:  # no fluid particle lists it (lists are symmetric), so none reads its state
+            continue
         sw = 0.0
         sp = 0.0
         v0 = v1 = v2 = 0.0
@@ -171,7 +173,7 @@ def _wall_states(start, stop, t, x, v, wall, rho, p, nbr, count, wrap, fp, ip, g
         if ip[CLAMP] and pw < 0.0:
             pw = 0.0
         p[i] = pw
-        if pw == 0.0:  # both inverses give rho0 exactly: most wall particles of a 3D tank are dry, and pow is slow
+        if pw == 0.0:  # both inverses give rho0 exactly, and pow is slow: wall particles above the fluid read 0
             rho[i] = rho0
         elif ip[EOS_KIND] == EOS_TAIT:  # inverse of the Tait EOS
             rho[i] = rho0 * (pw * gamma / (rho0 * c0 * c0) + 1.0) ** (1.0 / gamma)
