@@ -10,8 +10,10 @@ import xarray as xr
 
 from sphbench import cli
 
+# tanks the lattice tiles (9 rows of 1/12 m fill 0.75 m), so a column standing where it was
+# placed is the equilibrium the reference describes
 COLUMN = {2: ["resolution.particles_across=20", "time.end=0.5"],
-          3: ["dimension=3", "resolution.particles_across=12", "geometry.depth=0.8", "time.end=0.5"]}
+          3: ["dimension=3", "resolution.particles_across=12", "geometry.depth=0.75", "time.end=0.5"]}
 
 
 def write_frames(scene_dir, frames_dir, scale=1.0, times=(0.0, 0.25, 0.5), drop=None, pvd=True):

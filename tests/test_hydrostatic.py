@@ -72,7 +72,7 @@ def test_reference_moves_with_the_case(over):
     c = case_mod.load("hydrostatic", over)
     scene = hydrostatic.build_scene(c)
     g = -scene.physics.gravity[1]
-    p = analytic.hydrostatic_pressure(scene.positions[:, 1], scene.physics.eos.rho0, g, c["geometry.fluid_height"])
+    p = analytic.hydrostatic_pressure(scene.positions[:, 1], scene.physics.eos.rho0, g, hydrostatic.fill_height(scene))
     frame = Frame(scene.end_time, scene.positions, np.zeros_like(scene.positions), np.full(len(p), 1000.0), p)
     obs = hydrostatic.Observer(c, scene)
     obs.observe(frame)
@@ -81,6 +81,26 @@ def test_reference_moves_with_the_case(over):
     obs = hydrostatic.Observer(c, scene)
     obs.observe(frame)
     assert obs.result().metrics["pressure_rel_l2"] == pytest.approx(0.1)
+
+
+def test_reference_is_the_column_the_particles_fill():
+    """66 whole columns of 0.015 m fill 0.99 m of the 1 m tank: the settled column is 1 % lower than
+    H, and the reference follows it; where the lattice tiles the tank, the two are the same."""
+    wide = hydrostatic.build_scene(case_mod.load("hydrostatic", ["geometry.fluid_height=0.6"]))
+    assert hydrostatic.fill_height(wide) == pytest.approx(0.6 * 0.99)
+    assert hydrostatic.fill_height(hydrostatic.build_scene(case_mod.load("hydrostatic"))) == pytest.approx(1.0)
+    three = hydrostatic.build_scene(case_mod.load("hydrostatic", ["dimension=3", "geometry.depth=0.51"]))
+    assert hydrostatic.fill_height(three) == pytest.approx(1.0 * 0.5 / 0.51)   # 8 rows of 1/16 m fill 0.5 m
+
+
+def test_variant_in_a_tank_the_lattice_does_not_tile_passes(tmp_path):
+    """H = 0.6 m under g = 5 m/s^2 in the 1 m tank, the case's defaults otherwise (measured 0.0227
+    interior, 0.0240 whole fluid; 0.031 against the nominal H, which fails)."""
+    code = cli.main(["run", "hydrostatic", "--quiet", "--out", str(tmp_path),
+                     "--set", "geometry.fluid_height=0.6", "--set", "physics.gravity=[0.0,-5.0]"])
+    assert code == 0
+    ds = xr.open_dataset(next(tmp_path.glob("runs/hydrostatic/reference/*/results.nc")))
+    assert abs(ds["column_height_error"].item()) < 0.01
 
 
 def test_cli_run_prints_summary_and_writes(tmp_path, capsys):

@@ -4,7 +4,15 @@ The column fills the tank's width from the floor to ``geometry.fluid_height`` (H
 characteristic length of ``resolution.particles_across`` is H. y is vertical. In 3D a
 2-component ``tank`` gets the z extent ``geometry.depth``.
 
-Metrics (against p = rho0 g (H - y), ``analytic.hydrostatic_pressure``):
+The scene holds whole particles only, so where the tank's width (or depth) is not a multiple of
+the spacing dx the lattice leaves a gap of less than dx at one wall, and the fluid spreads into
+it as it settles: at H = 0.6 m and 40 across, 66 columns fill 0.99 m of the 1 m tank, the column
+settles 1 % lower, and against H ``pressure_rel_l2`` read 0.031 where it reads 0.023 against the
+column actually filled. The reference is therefore the column that the scene's fluid fills: H_f
+= N dx^d / A, with N fluid particles at rest density (each stands for dx^d) over the floor area
+A (``fill_height``). H_f = H wherever the lattice tiles the column, as at the case's defaults.
+
+Metrics (against p = rho0 g (H_f - y), ``analytic.hydrostatic_pressure``):
 
 - ``pressure_rel_l2``: relative L2 error of particle pressure over the fluid particles farther
   than one support radius h from every wall and from the free surface (the highest particle),
@@ -14,7 +22,7 @@ Metrics (against p = rho0 g (H - y), ``analytic.hydrostatic_pressure``):
 - ``max_speed``: the largest particle speed over those same frames (spurious currents), m/s,
   and ``max_speed_ratio``, that speed over sqrt(g H), the speed a disturbance of the column
   would have;
-- ``column_height_error``: (y_s(end) - H) / H, with y_s the highest particle plus dx/2.
+- ``column_height_error``: (y_s(end) - H_f) / H_f, with y_s the highest particle plus dx/2.
 """
 
 from __future__ import annotations
@@ -59,6 +67,13 @@ def check_case(case: Case) -> None:
                                   f"{h:g} m from the walls; it must be at least {2 * h + dx:g} m")
 
 
+def fill_height(scene: Scene) -> float:
+    """Height of the column the scene's fluid fills at rest density: N dx^d over the floor area."""
+    extent = np.asarray(scene.container.hi) - np.asarray(scene.container.lo)
+    floor = float(np.prod(np.delete(extent, 1)))
+    return scene.positions.shape[0] * scene.spacing ** scene.dimension / floor
+
+
 def build_scene(case: Case) -> Scene:
     H = case["geometry.fluid_height"]
     fluid_hi = common.tank_extent(case).copy()
@@ -69,7 +84,7 @@ def build_scene(case: Case) -> Scene:
 class Observer:
     def __init__(self, case: Case, scene: Scene):
         self.scene = scene
-        self.H = case["geometry.fluid_height"]
+        self.H = fill_height(scene)
         self.rho0 = scene.physics.eos.rho0
         self.g = -float(scene.physics.gravity[1])
         self.t_late = 0.9 * scene.end_time
