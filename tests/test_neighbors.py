@@ -123,12 +123,33 @@ def test_reference_lists_reach_past_the_support(dim, periodic):
     fp[ph.H] = h
     period = box if periodic else np.zeros(dim)
     wall = np.zeros(n, dtype=np.int8)
-    nbr, count, _ = ph.rebuild(x, np.zeros_like(x), np.zeros(n), np.arange(n), wall, fp, period, np.zeros(dim),
-                               table_size(n) - 1, 64)
+    nbr, count, *_ = ph.rebuild(x, np.zeros_like(x), np.zeros(n), np.arange(n), wall, fp, period, np.zeros(dim),
+                                table_size(n) - 1, 64)
     got = {(min(i, int(j)), max(i, int(j))) for i in range(n) for j in nbr[i, :count[i]]}
     want = brute_pairs(x, h * (1 + ph.SKIN), box if periodic else None)
     beyond = {p for p in want if np.linalg.norm(x[p[0]] - x[p[1]]) > h}
     assert got == want and beyond
+
+
+def test_passes_work_on_all_fluid_and_the_wet_walls_only():
+    """``rebuild``'s work list: every fluid particle, then exactly the wall particles some fluid
+    particle lists, each once and in memory order (the passes split it among threads)."""
+    from sphbench.solvers.reference.neighbors import table_size
+    from sphbench.solvers.reference import physics as ph
+
+    rng = np.random.default_rng(5)
+    n, h = 2000, 0.05
+    x = rng.random((n, 2))
+    wall = (x[:, 0] < 0.5).astype(np.int8)   # a half-plane of wall particles, half of them out of reach
+    fp = np.zeros(ph.N_FLOAT)
+    fp[ph.H] = h
+    nbr, count, active, spans, _ = ph.rebuild(x, np.zeros_like(x), np.zeros(n), np.arange(n), wall, fp, np.zeros(2),
+                                              np.zeros(2), table_size(n) - 1, 64)
+    fluid, wet = active[:spans[0]], active[spans[0]:spans[1]]
+    np.testing.assert_array_equal(fluid, np.flatnonzero(wall == 0))
+    listed = {int(j) for i in fluid for j in nbr[i, :count[i]] if wall[j]}
+    np.testing.assert_array_equal(wet, sorted(listed))
+    assert 0 < len(wet) < (wall == 1).sum() / 2
 
 
 @settings(max_examples=50, deadline=None)

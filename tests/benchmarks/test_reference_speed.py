@@ -44,7 +44,7 @@ def started(dim, n):
 
 
 def state_bytes(s) -> int:
-    return sum(a.nbytes for a in (*s._fields(), s.nbr, s.count))
+    return sum(a.nbytes for a in (*s._fields(), *s.lists))
 
 
 def record(benchmark, s, per_call):
@@ -78,10 +78,9 @@ def test_list_rebuild(benchmark, dim, n):
 @pytest.mark.parametrize("dim,n", SIZES, ids=IDS)
 def test_density_and_force_pass(benchmark, dim, n):
     s = started(dim, n)
-    nbr, count = s.nbr, s.count
 
     def passes():
-        common = (s.x, s.v, s.vb, s.a, s.drho, s.wall, s.rho, s.p, nbr, count, s.x_ref, s.fp, s.ip, s.gravity, s.body,
+        common = (s.x, s.v, s.vb, s.a, s.drho, s.wall, s.rho, s.p, *s.lists, s.x_ref, s.fp, s.ip, s.gravity, s.body,
                   s.lo, s.hi, s.walled, s.period, s.origin)
         ph.update_fields(0.0, *common)
         ph.in_parallel(np.int64(ph.FORCES), 0.0, 0.0, *common)
@@ -102,7 +101,7 @@ def test_full_steps(benchmark, dim, n, threads):
         s._dt_buf = np.empty(STEPS)  # a run's chunk at 100k particles is 2 steps: the benchmark takes 20
 
         def steps():  # the solver's state, lists included, carried from call to call as in a run
-            s.t, _, _, s.maxnb, s.nbr, s.count = s._advance_to(1e9, STEPS, *s._fields(), s.nbr, s.count, s._lim)
+            s.t, _, _, s.maxnb, *s.lists = s._advance_to(1e9, STEPS, *s._fields(), s.lists, s._lim)
 
         timed(benchmark, n, steps)
         record(benchmark, s, s.n_fluid * STEPS)

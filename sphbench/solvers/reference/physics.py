@@ -72,25 +72,28 @@ BLOCK = 64
 
 
 @njit(cache=True, parallel=True)
-def in_parallel(stage, t, dt, x, v, vb, a, drho, wall, rho, p, nbr, count, x_ref, fp, ip, gravity, body, lo, hi,
-                walled, period, origin):
-    """Run pass ``stage`` over every particle, BLOCK particles per task. Returns two maxima
-    over the particles: |a| for FORCES; |v| and the displacement from ``x_ref`` for MOVE."""
-    n = x.shape[0]
-    nb = (n + BLOCK - 1) // BLOCK
+def in_parallel(stage, t, dt, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans, x_ref, fp, ip, gravity,
+                body, lo, hi, walled, period, origin):
+    """Run pass ``stage`` over the particles it concerns, BLOCK per task: WALLS over the wet
+    wall particles ``active[spans[0]:spans[1]]``, the others over the fluid ``active[:spans[0]]``
+    (``active_particles``). Returns two maxima over them: |a| for FORCES; |v| and the
+    displacement from ``x_ref`` for MOVE."""
+    first, last = (spans[0], spans[1]) if stage == WALLS else (0, spans[0])
+    nb = (last - first + BLOCK - 1) // BLOCK
     wrap = periodicity(period)
     out = np.zeros((nb, 2))
     for b in prange(nb):
-        start, stop = b * BLOCK, min(n, (b + 1) * BLOCK)
+        start, stop = first + b * BLOCK, min(last, first + (b + 1) * BLOCK)
         if stage == FLUID:
-            _fluid_states(start, stop, x, wall, nbr, count, wrap, fp, ip, rho, p)
+            _fluid_states(start, stop, active, x, v, vb, nbr, count, wrap, fp, ip, rho, p)
         elif stage == WALLS:
-            _wall_states(start, stop, t, x, v, wall, rho, p, nbr, count, wrap, fp, ip, gravity, vb)
+            _wall_states(start, stop, active, t, x, v, wall, rho, p, nbr, count, wrap, fp, ip, gravity, vb)
         elif stage == FORCES:
-            out[b, 0] = _accelerations(start, stop, t, x, v, vb, wall, rho, p, nbr, count, wrap, fp, ip, gravity, body,
-                                       lo, hi, walled, a, drho)
+            out[b, 0] = _accelerations(start, stop, active, t, x, v, vb, wall, rho, p, nbr, count, wrap, fp, ip,
+                                       gravity, body, lo, hi, walled, a, drho)
         else:
-            out[b, 0], out[b, 1] = _moves(start, stop, dt, x, v, a, wall, rho, drho, x_ref, wrap, period, origin, ip)
+            out[b, 0], out[b, 1] = _moves(start, stop, active, dt, x, v, a, rho, drho, x_ref, wrap, period, origin,
+                                          ip)
     best0 = best1 = 0.0
     for b in range(nb):
         best0 = max(best0, out[b, 0])
@@ -99,18 +102,20 @@ def in_parallel(stage, t, dt, x, v, vb, a, drho, wall, rho, p, nbr, count, x_ref
 
 
 @njit(cache=True, error_model="numpy")
-def _fluid_states(start, stop, x, wall, nbr, count, wrap, fp, ip, rho, p):
-    """FLUID: density of every fluid particle by summation (Monaghan 1992): rho_i = sum_j m_j
-    W_ij (self term included, wall particles counted; under continuity density it is
-    integrated instead and left alone here), then its pressure (``pressure``). Wall particles
-    get both in WALLS."""
+def _fluid_states(start, stop, active, x, v, vb, nbr, count, wrap, fp, ip, rho, p):
+    """FLUID: density of fluid particles ``active[start:stop]`` by summation (Monaghan 1992):
+    rho_i = sum_j m_j W_ij (self term included, wall particles counted; under continuity
+    density it is integrated instead and left alone here), then its pressure (``pressure``),
+    and the velocity it shows its neighbours in viscous terms (``vb``, its own). Wall
+    particles get all three in WALLS."""
     dim = x.shape[1]
     h, m, kid = fp[H], fp[MASS], ip[K_DENS]
     w0 = kernel_w(kid, dim, 0.0, h)
     summation = ip[DENSITY] == DENSITY_SUMMATION
-    for i in range(start, stop):
-        if wall[i]:
-            continue
+    for q in range(start, stop):
+        i = active[q]
+        for k in range(dim):
+            vb[i, k] = v[i, k]
         if summation:
             s = w0
             for c in range(count[i]):
@@ -137,22 +142,17 @@ def pressure(rho, fp, ip):
 
 
 @njit(cache=True, error_model="numpy")
-def _wall_states(start, stop, t, x, v, wall, rho, p, nbr, count, wrap, fp, ip, gravity, vb):
-    """WALLS: Adami et al. (2012) wall particles: pressure p_w = (sum_f p_f W + g . sum_f rho_f
-    (x_w - x_f) W) / sum_f W (their eq. 27, wall at rest), density from the inverse EOS, and
-    the no-slip velocity vb_w = -(sum_f v_f W)/(sum_f W) (eqs. 22-23). ``vb`` is the velocity
-    a particle shows its neighbours in viscous terms (its own velocity for fluid)."""
+def _wall_states(start, stop, active, t, x, v, wall, rho, p, nbr, count, wrap, fp, ip, gravity, vb):
+    """WALLS: Adami et al. (2012) wall particles ``active[start:stop]``: pressure p_w = (sum_f
+    p_f W + g . sum_f rho_f (x_w - x_f) W) / sum_f W (their eq. 27, wall at rest), density from
+    the inverse EOS, and the no-slip velocity vb_w = -(sum_f v_f W)/(sum_f W) (eqs. 22-23), the
+    velocity it shows its neighbours in viscous terms."""
     dim = x.shape[1]
     h, kid = fp[H], ip[K_DENS]
     rho0, c0, gamma = fp[RHO0], fp[C0], fp[GAMMA]
     gfac = gravity_factor(t, fp[RAMP]) if ip[HAS_GRAVITY] else 0.0
-    for i in range(start, stop):
-        if not wall[i]:
-            for k in range(dim):
-                vb[i, k] = v[i, k]
-            continue
-        if count[i] == 0:  # no fluid particle lists it (lists are symmetric), so none reads its state
-            continue
+    for q in range(start, stop):
+        i = active[q]
         sw = 0.0
         sp = 0.0
         v0 = v1 = v2 = 0.0
@@ -190,9 +190,9 @@ gravity_factor = njit(cache=True)(scene.gravity_factor)  # one definition, share
 
 
 @njit(cache=True, error_model="numpy")
-def _accelerations(start, stop, t, x, v, vb, wall, rho, p, nbr, count, wrap, fp, ip, gravity, body, lo, hi, walled,
-                   a, drho):
-    """FORCES: acceleration of every fluid particle (per unit mass): gravity and a constant body
+def _accelerations(start, stop, active, t, x, v, vb, wall, rho, p, nbr, count, wrap, fp, ip, gravity, body, lo, hi,
+                   walled, a, drho):
+    """FORCES: acceleration of fluid particles ``active[start:stop]`` (per unit mass): gravity and a constant body
     force, pressure (the one-sided form -(1/rho_i) sum_j V_j p_j grad W_ij, or the symmetric
     form of Monaghan 1992), viscosity (Müller et al. 2003 with the viscosity-kernel Laplacian,
     Monaghan 1992 artificial viscosity, or Morris et al. 1997 eq. 8) and the wall penalty; with
@@ -216,12 +216,8 @@ def _accelerations(start, stop, t, x, v, vb, wall, rho, p, nbr, count, wrap, fp,
     symmetric, visc_kind, free_slip = ip[PGRAD] == PGRAD_SYMMETRIC, ip[VISC_KIND], not ip[NO_SLIP]
     penalty = ip[PENALTY] != 0  # the box SDF only where the scene has penalty walls
     amax2 = 0.0
-    for i in range(start, stop):
-        if wall[i]:
-            for k in range(dim):
-                a[i, k] = 0.0
-            drho[i] = 0.0
-            continue
+    for q in range(start, stop):
+        i = active[q]
         a0 = a1 = a2 = 0.0
         dr = 0.0
         if ip[HAS_GRAVITY]:
@@ -327,16 +323,15 @@ def continuity_rate(i, j, x0, x1, x2, dw_r, v, wall, rho, m, diffusion, gfac, gr
 
 
 @njit(cache=True, error_model="numpy")
-def _moves(start, stop, dt, x, v, a, wall, rho, drho, x_ref, wrap, period, origin, ip):
-    """MOVE: symplectic Euler, v += a dt, then x += v dt (and rho += drho dt with continuity
-    density); wrap periodic axes. Walls stay put. Returns max |v|^2 and the largest squared
-    displacement from ``x_ref``."""
+def _moves(start, stop, active, dt, x, v, a, rho, drho, x_ref, wrap, period, origin, ip):
+    """MOVE: symplectic Euler for fluid particles ``active[start:stop]``, v += a dt, then
+    x += v dt (and rho += drho dt with continuity density); wrap periodic axes. Returns max
+    |v|^2 and the largest squared displacement from ``x_ref``."""
     dim = x.shape[1]
     continuity = ip[DENSITY] == DENSITY_CONTINUITY
     vmax2 = moved2 = 0.0
-    for i in range(start, stop):
-        if wall[i]:
-            continue
+    for q in range(start, stop):
+        i = active[q]
         if continuity:
             rho[i] += drho[i] * dt
         v2 = 0.0
@@ -391,7 +386,8 @@ def rebuild(x, v, rho, ids, wall, fp, period, origin, mask, maxnb):
     (a wall particle lists only its fluid neighbours), over cells sized for that radius.
 
     The lists stay valid while no particle has moved more than SKIN h / 2 (Verlet 1967).
-    Returns (nbr, count, maxnb); ``maxnb`` grows when a particle has more neighbours.
+    Returns (nbr, count, active, spans, maxnb) (``active_particles``); ``maxnb`` grows when a
+    particle has more neighbours.
     """
     n = x.shape[0]
     reach = fp[H] * (1.0 + SKIN)
@@ -410,7 +406,35 @@ def rebuild(x, v, rho, ids, wall, fp, period, origin, mask, maxnb):
         nbr = np.empty((n, maxnb), dtype=np.int32)
         find_neighbors(x, cells, start, key, ncell, period, reach, maxnb, nbr, count, wall)
         transpose_into(nbr, count, wall, maxnb)
-    return nbr, count, maxnb
+    active, spans = active_particles(wall, count)
+    return nbr, count, active, spans, maxnb
+
+
+@njit(cache=True)
+def active_particles(wall, count):
+    """The particles each pass works on, in memory order: the fluid ``active[:spans[0]]``,
+    then the wet wall particles ``active[spans[0]:spans[1]]``, those some fluid particle lists.
+
+    The passes split this list, not the arrays, among threads: fluid and walls lie mixed in
+    bucket order, and where a scene's fluid sits low in its box (a settled dam break), an even
+    split of the arrays gave one of two threads 61 % of the fluid pairs. A dry wall particle is
+    skipped: lists are symmetric, so no particle reads its state (in the 3D dam break, 14k of
+    18k)."""
+    n = wall.size
+    active = np.empty(n, dtype=np.int32)
+    spans = np.zeros(2, dtype=np.int64)
+    k = 0
+    for i in range(n):
+        if not wall[i]:
+            active[k] = i
+            k += 1
+    spans[0] = k
+    for i in range(n):
+        if wall[i] and count[i] > 0:
+            active[k] = i
+            k += 1
+    spans[1] = k
+    return active, spans
 
 
 @njit(cache=True)
@@ -442,59 +466,61 @@ def _copy(src, dst):
 
 
 @njit(cache=True)
-def update_fields(t, x, v, vb, a, drho, wall, rho, p, nbr, count, x_ref, fp, ip, gravity, body, lo, hi, walled, period,
-                  origin):
+def update_fields(t, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans, x_ref, fp, ip, gravity, body, lo, hi,
+                  walled, period, origin):
     """Fluid density (by summation, else it is integrated) and pressure, then the wall
     particles' pressure, density and velocity."""
-    in_parallel(np.int64(FLUID), t, 0.0, x, v, vb, a, drho, wall, rho, p, nbr, count, x_ref, fp, ip, gravity, body,
-                lo, hi, walled, period, origin)
-    in_parallel(np.int64(WALLS), t, 0.0, x, v, vb, a, drho, wall, rho, p, nbr, count, x_ref, fp, ip, gravity, body,
-                lo, hi, walled, period, origin)
+    in_parallel(np.int64(FLUID), t, 0.0, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans, x_ref, fp, ip,
+                gravity, body, lo, hi, walled, period, origin)
+    in_parallel(np.int64(WALLS), t, 0.0, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans, x_ref, fp, ip,
+                gravity, body, lo, hi, walled, period, origin)
 
 
 @njit(cache=True)
 def prepare(t, x, v, vb, a, drho, wall, rho, p, ids, x_ref, fp, ip, gravity, body, lo, hi, walled, period, origin, mask,
             maxnb):
     """Lists, bucket order and fields of a fresh state: establishes what ``advance_to`` keeps."""
-    nbr, count, maxnb = rebuild(x, v, rho, ids, wall, fp, period, origin, mask, maxnb)
+    nbr, count, active, spans, maxnb = rebuild(x, v, rho, ids, wall, fp, period, origin, mask, maxnb)
     _copy(x, x_ref)
-    update_fields(t, x, v, vb, a, drho, wall, rho, p, nbr, count, x_ref, fp, ip, gravity, body, lo, hi, walled, period,
-                  origin)
-    return nbr, count, maxnb
+    update_fields(t, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans, x_ref, fp, ip, gravity, body, lo, hi,
+                  walled, period, origin)
+    return nbr, count, active, spans, maxnb
 
 
 @njit(cache=True)
-def advance_to(t, t_end, max_steps, x, v, vb, a, drho, wall, rho, p, ids, nbr, count, x_ref, fp, ip, gravity, body,
-               lo, hi, walled, period, origin, mask, maxnb, dt_log, limiter_counts):
+def advance_to(t, t_end, max_steps, x, v, vb, a, drho, wall, rho, p, ids, nbr, count, active, spans, x_ref, fp, ip,
+               gravity, body, lo, hi, walled, period, origin, mask, maxnb, dt_log, limiter_counts):
     """Symplectic Euler steps (v += a dt; x += v dt; rho += drho dt) until t_end or max_steps.
 
-    Between calls the state is complete: the lists (``nbr``, ``count``, built at ``x_ref``) are
+    Between calls the state is complete: the lists (``nbr``, ``count``, ``active``, ``spans``,
+    built at ``x_ref``) are
     valid and ``rho``, ``p`` and ``vb`` belong to ``x`` and ``v``. So splitting a run into calls
     changes nothing in it, except that the step reaching ``t_end`` is shortened to land there.
     Lists (and the bucket order of the arrays, which keeps neighbours close in memory) are
-    rebuilt when a particle has moved SKIN h / 2. Returns (t, steps, status, maxnb, nbr, count).
+    rebuilt when a particle has moved SKIN h / 2. Returns (t, steps, status, maxnb, nbr, count,
+    active, spans).
     """
     steps = 0
     status = OK
     vmax = _max_norm(v)
     while steps < max_steps and t < t_end:
-        amax = in_parallel(np.int64(FORCES), t, 0.0, x, v, vb, a, drho, wall, rho, p, nbr, count, x_ref, fp, ip,
-                           gravity, body, lo, hi, walled, period, origin)[0]
+        amax = in_parallel(np.int64(FORCES), t, 0.0, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans, x_ref,
+                           fp, ip, gravity, body, lo, hi, walled, period, origin)[0]
         if not (math.isfinite(vmax) and math.isfinite(amax)):
             status = NONFINITE
             break
         dt, lim = time_step(vmax, amax, fp, ip)
         if t + dt >= t_end:
             dt, lim = t_end - t, LIM_OUTPUT
-        vmax, moved = in_parallel(np.int64(MOVE), t, dt, x, v, vb, a, drho, wall, rho, p, nbr, count, x_ref, fp, ip,
-                                  gravity, body, lo, hi, walled, period, origin)
+        vmax, moved = in_parallel(np.int64(MOVE), t, dt, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans,
+                                  x_ref, fp, ip, gravity, body, lo, hi, walled, period, origin)
         t = t_end if lim == LIM_OUTPUT else t + dt
         dt_log[steps] = dt
         limiter_counts[lim] += 1
         steps += 1
         if moved > 0.5 * SKIN * fp[H]:
-            nbr, count, maxnb = rebuild(x, v, rho, ids, wall, fp, period, origin, mask, maxnb)
+            nbr, count, active, spans, maxnb = rebuild(x, v, rho, ids, wall, fp, period, origin, mask, maxnb)
             _copy(x, x_ref)
-        update_fields(t, x, v, vb, a, drho, wall, rho, p, nbr, count, x_ref, fp, ip, gravity, body, lo, hi, walled,
-                      period, origin)
-    return t, steps, status, maxnb, nbr, count
+        update_fields(t, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans, x_ref, fp, ip, gravity, body, lo,
+                      hi, walled, period, origin)
+    return t, steps, status, maxnb, nbr, count, active, spans

@@ -150,10 +150,11 @@ class ReferenceSolver:
         return ph.prepare(self.t, x, v, vb, a, drho, wall, rho, p, ids, x_ref, self.fp, self.ip, self.gravity,
                           self.body, self.lo, self.hi, self.walled, self.period, self.origin, self.mask, self.maxnb)
 
-    def _advance_to(self, t_end, max_steps, x, v, vb, a, drho, wall, rho, p, ids, x_ref, nbr, count, lim):
-        """At most as many steps as the dt log holds (the compiled loop does not check bounds)."""
+    def _advance_to(self, t_end, max_steps, x, v, vb, a, drho, wall, rho, p, ids, x_ref, lists, lim):
+        """At most as many steps as the dt log holds (the compiled loop does not check bounds).
+        ``lists``: (nbr, count, active, spans), as ``ph.rebuild`` returns them."""
         return ph.advance_to(self.t, t_end, min(max_steps, self._dt_buf.size), x, v, vb, a, drho, wall, rho, p,
-                             ids, nbr, count, x_ref,
+                             ids, *lists, x_ref,
                              self.fp, self.ip, self.gravity, self.body, self.lo, self.hi, self.walled,
                              self.period, self.origin, self.mask, self.maxnb, self._dt_buf, lim)
 
@@ -161,9 +162,9 @@ class ReferenceSolver:
         """JIT-compile (or load from cache) on a copy of the state, so stepping excludes it;
         then build the lists and fields of the initial state."""
         copies = [arr.copy() for arr in self._fields()]
-        nbr, count, _ = self._prepare(*copies)
-        self._advance_to(1e-12, 1, *copies, nbr, count, self._lim.copy())
-        self.nbr, self.count, self.maxnb = self._prepare(*self._fields())
+        *lists, _ = self._prepare(*copies)
+        self._advance_to(1e-12, 1, *copies, lists, self._lim.copy())
+        *self.lists, self.maxnb = self._prepare(*self._fields())
 
     def advance(self, t: float, monitor=None) -> Frame:
         """Integrate to ``t``; ``monitor(frame)``, when given, is called after every
@@ -171,8 +172,8 @@ class ReferenceSolver:
         tic = time.perf_counter()
         try:
             while self.t < t:
-                self.t, steps, status, self.maxnb, self.nbr, self.count = self._advance_to(
-                    t, self.chunk, *self._fields(), self.nbr, self.count, self._lim)
+                self.t, steps, status, self.maxnb, *self.lists = self._advance_to(
+                    t, self.chunk, *self._fields(), self.lists, self._lim)
                 if steps:
                     self._record(self._dt_buf[:steps])
                 if status == ph.NONFINITE:
