@@ -66,6 +66,22 @@ def test_periodic_seam_matches_brute_force(dim):
     assert across, "some pairs must connect across the periodic seam"
 
 
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("cells_across,rows", [(2, 0), (5, 1)])
+def test_periodic_across_rows_matches_brute_force(dim, cells_across, rows):
+    """Periodic along y (and z) only: rows along x stay runs of buckets, except where a period
+    of 2 cells would list the cell on either side twice (the bucket-by-bucket search then)."""
+    from sphbench.solvers.reference.neighbors import CellList
+
+    rng = np.random.default_rng(4)
+    h = 0.1
+    box = np.array([1.0, cells_across * h, cells_across * h][:dim])
+    period = np.concatenate([[0.0], box[1:]])
+    x = rng.random((500, dim)) * box
+    assert CellList(x, h, period=period, origin=np.zeros(dim)).key[6] == rows
+    assert neighbor_pairs(x, h, period=period, origin=np.zeros(dim)) == brute_pairs(x, h, np.where(period > 0, box, 1e9))
+
+
 def test_period_shorter_than_two_supports_is_refused():
     with pytest.raises(ValueError, match="twice the support"):
         neighbor_pairs(np.random.rand(10, 2), 0.3, period=np.array([0.5, 0.0]), origin=np.zeros(2))

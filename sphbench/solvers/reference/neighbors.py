@@ -13,7 +13,10 @@ collision detection of deformable objects") with a linear key instead of their X
 primes. Sorted by it, particles of one row of cells are contiguous in memory, so the
 neighbours of a particle sit in 3^(d-1) runs instead of all over the array: once the arrays
 outgrow the caches (1e5 particles and more) a step takes 0.64-0.89x the time. A box holding
-more cells than the table wraps around (collisions, as above).
+more cells than the table wraps around (collisions, as above). Where nothing wraps (the box
+fits the table and x is not periodic) the three cells of a row are consecutive buckets, and
+the search reads each row as one run, 3^(d-1) runs instead of 3^d buckets checked for
+repeats.
 
 Periodic axes (``period[k] > 0``) wrap cell coordinates modulo the number of cells along
 that axis and use the minimum-image displacement; the period must be at least twice the
@@ -59,7 +62,8 @@ def grid(reach, period):
 @njit(cache=True, inline="always")
 def _bucket(c0, c1, c2, key):
     """Bucket of cell (c0, c1, c2): its row-major index in the box ``key`` describes
-    ([lowest cell - 1 per axis, rows along x, rows along y, table mask]), modulo the table."""
+    ([lowest cell - 1 per axis, rows along x, rows along y, table mask, rows flag]), modulo
+    the table. The rows flag is 1 where no index wraps, so a row's cells are consecutive."""
     return ((c0 - key[0]) + key[3] * ((c1 - key[1]) + key[4] * (c2 - key[2]))) & key[5]
 
 
@@ -83,7 +87,13 @@ def hash_particles(pos, origin, edge, ncell, mask):
                 lo[k] = c
             if i == 0 or c > hi[k]:
                 hi[k] = c
-    key = np.array([lo[0] - 1, lo[1] - 1, lo[2] - 1, hi[0] - lo[0] + 3, hi[1] - lo[1] + 3, mask])
+    nx, ny, nz = hi[0] - lo[0] + 3, hi[1] - lo[1] + 3, hi[2] - lo[2] + 3
+    # rows are runs where neither the table nor a periodic x wraps, and a periodic axis of
+    # fewer than 3 cells does not list one cell twice among a particle's neighbours
+    rows = nx * ny * nz <= mask + 1 and ncell[0] == 0
+    for k in range(1, dim):
+        rows = rows and (ncell[k] == 0 or ncell[k] >= 3)
+    key = np.array([lo[0] - 1, lo[1] - 1, lo[2] - 1, nx, ny, mask, int(rows)])
     buckets = np.empty(n, dtype=np.int64)
     for i in range(n):
         buckets[i] = _bucket(cells[i, 0], cells[i, 1], cells[i, 2], key)
@@ -196,6 +206,8 @@ def _list_chunk(first, stop, pos, cells, start, key, ncell, wrap, h2, maxnb, nbr
 
 @njit(cache=True, inline="always")
 def _neighbors_of(i, pos, cells, start, key, ncell, wrap, h2, noff, dim, maxnb, nbr, seen):
+    if key[6]:
+        return _neighbors_by_rows(i, pos, cells, start, key, ncell, wrap, h2, noff, dim, maxnb, nbr)
     nseen = 0
     c = 0
     for o in range(noff):
@@ -209,14 +221,40 @@ def _neighbors_of(i, pos, cells, start, key, ncell, wrap, h2, noff, dim, maxnb, 
             continue
         seen[nseen] = b
         nseen += 1
-        for j in range(start[b], start[b + 1]):
-            if j == i:
-                continue
-            d0, d1, d2 = separation(pos, i, pos, j, wrap)
-            # written always, kept by counting: the test is true for 1 candidate in 7, in no
-            # order a branch predictor learns; past maxnb the caller retries anyway
-            nbr[i, min(c, maxnb - 1)] = j
-            c += d0 * d0 + d1 * d1 + d2 * d2 < h2
+        c = _scan(i, start[b], start[b + 1], pos, wrap, h2, maxnb, nbr, c)
+    return c
+
+
+@njit(cache=True, inline="always")
+def _neighbors_by_rows(i, pos, cells, start, key, ncell, wrap, h2, noff, dim, maxnb, nbr):
+    """``_neighbors_of`` where ``key`` says rows do not wrap: the cells x - 1, x, x + 1 of a
+    row are buckets b, b + 1, b + 2, one run of the sorted arrays, visited in the order the
+    cell-by-cell search takes (so the lists are the same)."""
+    c = 0
+    for o in range(noff // 3):
+        c1 = cells[i, 1] + o % 3 - 1
+        c2 = cells[i, 2] + o // 3 - 1 if dim == 3 else 0
+        if ncell[1] > 0:
+            c1 = c1 % ncell[1]
+        if dim == 3 and ncell[2] > 0:
+            c2 = c2 % ncell[2]
+        b = _bucket(cells[i, 0] - 1, c1, c2, key)
+        c = _scan(i, start[b], start[b + 3], pos, wrap, h2, maxnb, nbr, c)
+    return c
+
+
+@njit(cache=True, inline="always")
+def _scan(i, first, stop, pos, wrap, h2, maxnb, nbr, c):
+    """Candidates first..stop-1 of particle i appended to its list from position c; returns
+    the new count."""
+    for j in range(first, stop):
+        if j == i:
+            continue
+        d0, d1, d2 = separation(pos, i, pos, j, wrap)
+        # written always, kept by counting: the test is true for 1 candidate in 7, in no
+        # order a branch predictor learns; past maxnb the caller retries anyway
+        nbr[i, min(c, maxnb - 1)] = j
+        c += d0 * d0 + d1 * d1 + d2 * d2 < h2
     return c
 
 
