@@ -107,6 +107,15 @@ def dataset(case: Case, run: dict, status: str, evaluation, gates: list[GateResu
     return ds
 
 
+@lru_cache(maxsize=1)
+def load_backends() -> None:
+    """Make xarray load what it loads once per process: where dask is installed, its first
+    Dataset imports dask.array and its first netCDF write dask's schedulers (0.5 and 0.35 s
+    measured), which inside a run's clock made up most of the 0.6-1.1 s of harness of a
+    standard case. Runs call it before they start their clock."""
+    xr.Dataset({"x": ("n", np.zeros(1))}).to_netcdf()
+
+
 def write_atomic(ds: xr.Dataset, path: Path) -> Path:
     """netCDF to a temporary file in the same folder, then renamed over ``path``."""
     with atomic_path(path) as tmp:

@@ -243,6 +243,7 @@ def run_case(case: Case, solver_name: str = "reference", out: Path = Path("repor
     n = scene.n_particles
     frame = None
     interrupted = None
+    results.load_backends()
     wall0 = time.perf_counter()
     bar = _Progress(console, progress, f"{case.name} / {ident['solver']}", scene.end_time)
     monitor = _Monitor(scene, solver, bar, max_wall, max_steps)

@@ -74,6 +74,10 @@ class ReferenceSolver:
         return f"{__version__}+src.{identity.reference_solver()}"
 
     def start(self, scene: Scene) -> None:
+        # compile_s spans start, whose compiled calls are most of it: the first compiled call
+        # of a process also loads numba's code generator (0.4-0.5 s, which rest_mass paid
+        # outside this clock before); the array set-up between them takes milliseconds
+        tic = time.perf_counter()
         self.scene = scene
         d = scene.dimension
         p = scene.physics
@@ -139,7 +143,6 @@ class ReferenceSolver:
         self._dt_buf = np.empty(self.chunk)
         self._lim = np.zeros(len(_LIMITERS), dtype=np.int64)
         self._collapsed = 0  # steps in a row below DT_COLLAPSE x the acoustic step at rest
-        tic = time.perf_counter()
         self._compile()
         self._stats.compile_s = time.perf_counter() - tic
 
