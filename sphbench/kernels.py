@@ -167,17 +167,26 @@ def viscosity_laplacian_exact_2d(r, h):
 # one function per quantity: a run needs only W (``rest_mass``), and each costs a second of compile
 @njit(cache=True)
 def _apply_w(kid, dim, r, h):
-    return np.array([kernel_w(kid, dim, x, h) for x in r])
+    out = np.empty(r.size)
+    for k in range(r.size):
+        out[k] = kernel_w(kid, dim, r[k], h)
+    return out
 
 
 @njit(cache=True)
 def _apply_dw(kid, dim, r, h):
-    return np.array([kernel_dw(kid, dim, x, h) for x in r])
+    out = np.empty(r.size)
+    for k in range(r.size):
+        out[k] = kernel_dw(kid, dim, r[k], h)
+    return out
 
 
 @njit(cache=True)
 def _apply_lap(kid, dim, r, h):
-    return np.array([kernel_lap(kid, dim, x, h) for x in r])
+    out = np.empty(r.size)
+    for k in range(r.size):
+        out[k] = kernel_lap(kid, dim, r[k], h)
+    return out
 
 
 @dataclass(frozen=True)

@@ -25,6 +25,8 @@ kernel support (``check_period``).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit, prange
 
@@ -50,11 +52,12 @@ def grid(reach, period):
     axes). Every search derives its cells from its own radius here, so a pair within reach
     is always in the 3^d cells around a particle's own."""
     dim = period.size
-    edge = np.full(dim, reach)
+    edge = np.empty(dim)
     ncell = np.zeros(dim, dtype=np.int64)
     for k in range(dim):
+        edge[k] = reach
         if period[k] > 0.0:
-            ncell[k] = max(1, int(np.floor(period[k] / reach)))
+            ncell[k] = max(1, int(math.floor(period[k] / reach)))
             edge[k] = period[k] / ncell[k]
     return edge, ncell
 
@@ -79,7 +82,7 @@ def hash_particles(pos, origin, edge, ncell, mask):
     hi = np.zeros(3, dtype=np.int64)
     for i in range(n):
         for k in range(dim):
-            c = int(np.floor((pos[i, k] - origin[k]) / edge[k]))
+            c = int(math.floor((pos[i, k] - origin[k]) / edge[k]))
             if ncell[k] > 0:
                 c = c % ncell[k]
             cells[i, k] = c
@@ -130,7 +133,8 @@ def periodicity(period):
     """(period along x, y, z (0 where open, and z in 2D), whether any axis is periodic), decided
     once per pass for ``separation``: scalars, because an array handed to an inlined function
     in a pair loop costs a reference-count call per pair where the compiler cannot prune it."""
-    return period[0], period[1], period[2] if period.size == 3 else 0.0, period.max() > 0.0
+    p2 = period[2] if period.size == 3 else 0.0
+    return period[0], period[1], p2, period[0] > 0.0 or period[1] > 0.0 or p2 > 0.0
 
 
 @njit(cache=True, inline="always")

@@ -465,23 +465,23 @@ def _copy(src, dst):
             dst[i, k] = src[i, k]
 
 
-@njit(cache=True)
+# update_fields and prepare are plain Python: numba generates a compiled caller's machine
+# code together with all it calls, so a compiled wrapper around the passes cost a first run
+# 1.7-2.5 s each of compiling the passes again; called once per run, they need no compiling.
 def update_fields(t, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans, x_ref, fp, ip, gravity, body, lo, hi,
                   walled, period, origin):
     """Fluid density (by summation, else it is integrated) and pressure, then the wall
-    particles' pressure, density and velocity."""
-    in_parallel(np.int64(FLUID), t, 0.0, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans, x_ref, fp, ip,
-                gravity, body, lo, hi, walled, period, origin)
-    in_parallel(np.int64(WALLS), t, 0.0, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans, x_ref, fp, ip,
-                gravity, body, lo, hi, walled, period, origin)
+    particles' pressure, density and velocity (``advance_to`` runs the same two passes)."""
+    for stage in (FLUID, WALLS):
+        in_parallel(np.int64(stage), t, 0.0, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans, x_ref, fp, ip,
+                    gravity, body, lo, hi, walled, period, origin)
 
 
-@njit(cache=True)
 def prepare(t, x, v, vb, a, drho, wall, rho, p, ids, x_ref, fp, ip, gravity, body, lo, hi, walled, period, origin, mask,
             maxnb):
     """Lists, bucket order and fields of a fresh state: establishes what ``advance_to`` keeps."""
     nbr, count, active, spans, maxnb = rebuild(x, v, rho, ids, wall, fp, period, origin, mask, maxnb)
-    _copy(x, x_ref)
+    x_ref[...] = x
     update_fields(t, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans, x_ref, fp, ip, gravity, body, lo, hi,
                   walled, period, origin)
     return nbr, count, active, spans, maxnb
@@ -521,6 +521,7 @@ def advance_to(t, t_end, max_steps, x, v, vb, a, drho, wall, rho, p, ids, nbr, c
         if moved > 0.5 * SKIN * fp[H]:
             nbr, count, active, spans, maxnb = rebuild(x, v, rho, ids, wall, fp, period, origin, mask, maxnb)
             _copy(x, x_ref)
-        update_fields(t, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans, x_ref, fp, ip, gravity, body, lo,
-                      hi, walled, period, origin)
+        for stage in (FLUID, WALLS):  # update_fields
+            in_parallel(np.int64(stage), t, 0.0, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans, x_ref,
+                        fp, ip, gravity, body, lo, hi, walled, period, origin)
     return t, steps, status, maxnb, nbr, count, active, spans
