@@ -2,6 +2,8 @@
 
 import os
 import shutil
+import subprocess
+import sys
 
 import pytest
 
@@ -26,3 +28,20 @@ def test_numba_uses_it():
     from numba.core import config
 
     assert config.CACHE_DIR == str(compiled_cache.cache_dir())
+
+
+@pytest.mark.skipif(bool(os.environ.get("NUMBA_CACHE_DIR")), reason="NUMBA_CACHE_DIR is set: the user's choice")
+def test_a_new_install_of_the_same_sources_finds_the_cache(tmp_path):
+    """Two copies of the package in different places (two virtual environments, two CI
+    checkouts): what the first compiles, the second loads."""
+    probe = ("import numpy as np; from sphbench import kernels; kernels.get('wendland_c2', 2).w(np.ones(3), 2.0); "
+             "s = kernels._apply_w.stats; print(sum(s.cache_hits.values()), sum(s.cache_misses.values()))")
+    env = {**os.environ, "XDG_CACHE_HOME": str(tmp_path / "cache")}
+    seen = []
+    for place in ("venv_a", "venv_b"):
+        shutil.copytree(PACKAGE, tmp_path / place / "sphbench", symlinks=True,
+                        ignore=shutil.ignore_patterns("__pycache__"))
+        out = subprocess.run([sys.executable, "-c", probe], cwd=tmp_path / place, env=env, capture_output=True,
+                             text=True, check=True).stdout.split()
+        seen.append(tuple(map(int, out)))
+    assert seen == [(0, 1), (1, 0)]  # (cache hits, misses): compiled once, then loaded
