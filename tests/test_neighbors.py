@@ -79,7 +79,8 @@ def test_periodic_across_rows_matches_brute_force(dim, cells_across, rows):
     period = np.concatenate([[0.0], box[1:]])
     x = rng.random((500, dim)) * box
     assert CellList(x, h, period=period, origin=np.zeros(dim)).key[6] == rows
-    assert neighbor_pairs(x, h, period=period, origin=np.zeros(dim)) == brute_pairs(x, h, np.where(period > 0, box, 1e9))
+    want = brute_pairs(x, h, np.where(period > 0, box, 1e9))  # 1e9: no image along the open x
+    assert neighbor_pairs(x, h, period=period, origin=np.zeros(dim)) == want
 
 
 def test_period_shorter_than_two_supports_is_refused():

@@ -192,11 +192,13 @@ gravity_factor = njit(cache=True)(scene.gravity_factor)  # one definition, share
 @njit(cache=True, error_model="numpy")
 def _accelerations(start, stop, active, t, x, v, vb, wall, rho, p, nbr, count, wrap, fp, ip, gravity, body, lo, hi,
                    walled, a, drho):
-    """FORCES: acceleration of fluid particles ``active[start:stop]`` (per unit mass): gravity and a constant body
-    force, pressure (the one-sided form -(1/rho_i) sum_j V_j p_j grad W_ij, or the symmetric
-    form of Monaghan 1992), viscosity (Müller et al. 2003 with the viscosity-kernel Laplacian,
-    Monaghan 1992 artificial viscosity, or Morris et al. 1997 eq. 8) and the wall penalty; with
-    continuity density also drho/dt (``drho``, see ``continuity_rate``). Returns max |a|^2."""
+    """FORCES: acceleration of fluid particles ``active[start:stop]`` (per unit mass): gravity
+    and a constant body force, pressure (the one-sided form -(1/rho_i) sum_j V_j p_j grad W_ij,
+    or the symmetric form of Monaghan 1992), viscosity (Müller et al. 2003 with the
+    viscosity-kernel Laplacian, Monaghan 1992 artificial viscosity, or Morris et al. 1997 eq. 8)
+    and the wall penalty; with continuity density also drho/dt (``drho``, see
+    ``continuity_rate``). Returns max |a|^2. Wall particles' rows of ``a`` and ``drho`` are
+    never written nor read."""
     dim = x.shape[1]
     gfac = gravity_factor(t, fp[RAMP])
     h, m, c0, nu, alpha = fp[H], fp[MASS], fp[C0], fp[NU], fp[ALPHA]
