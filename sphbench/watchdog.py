@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .metrics import squared_norms
+
 
 DENSITY_RATIO = (0.5, 2.0)  # rho/rho0 outside this is no longer weakly compressible flow
 DILUTE_FRACTION = 0.05     # share of particles below the low ratio that counts as a blow-up
@@ -28,7 +30,7 @@ def watchdog(frame, scene) -> str | None:
     if np.mean(ratio < DENSITY_RATIO[0]) > DILUTE_FRACTION or ratio.max() > DENSITY_RATIO[1]:
         return f"density ratio {ratio.min():.3g}..{ratio.max():.3g} outside [{DENSITY_RATIO[0]}, {DENSITY_RATIO[1]}]"
     scale = velocity_scale(scene)
-    speed = float(np.sqrt(np.max(np.sum(frame.velocities**2, axis=1))))
+    speed = float(np.sqrt(np.max(squared_norms(frame.velocities))))
     if scale > 0 and speed > scene.max_speed_factor * scale:
         return f"speed {speed:.3g} m/s above {scene.max_speed_factor:g} x the velocity scale {scale:.3g} m/s"
     return None
@@ -60,7 +62,7 @@ class KineticEnergyWatch:
     def __call__(self, frame) -> str | None:
         if self.after is None or frame.time < self.after:
             return None
-        e = 0.5 * float(np.mean(np.sum(frame.velocities**2, axis=1)))
+        e = 0.5 * float(np.mean(squared_norms(frame.velocities)))
         if frame.time <= self.window_end or self.reference is None:
             self.reference = max(self.reference or 0.0, e)
             return None

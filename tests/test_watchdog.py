@@ -100,3 +100,14 @@ def test_a_case_not_declared_at_rest_is_not_watched(scene):
 def test_the_hydrostatic_case_declares_rest_after_its_gravity_ramp():
     c = case_mod.load("hydrostatic")
     assert c["stability.at_rest_after"] >= c["physics.gravity_ramp"]
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_squared_norms_are_numpys_sums_bit_for_bit(dim):
+    """The watchdog, the observers and the metrics share one |u|^2; speeding it up must not
+    move a reported number by a bit."""
+    from sphbench.metrics import squared_norms
+
+    rng = np.random.default_rng(dim)
+    u = rng.standard_normal((5000, dim)) * 10.0 ** rng.uniform(-6, 6, (5000, 1))
+    np.testing.assert_array_equal(squared_norms(u), np.sum(u**2, axis=1))

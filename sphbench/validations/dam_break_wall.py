@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from .. import case as case_mod, kernels, refdata
+from .. import case as case_mod, kernels, metrics, refdata
 from ..case import Case, Field
 from ..scene import Scene
 from . import common
@@ -65,7 +65,7 @@ def build_scene(case: Case) -> Scene:
 def sensor_pressure(positions, pressure, density, mass: np.ndarray, point, h: float) -> float:
     """Shepard-normalised kernel interpolation of pressure at ``point`` (module doc), with
     each particle's volume mass / density."""
-    r = np.sqrt(np.sum((positions - point) ** 2, axis=1))
+    r = np.sqrt(metrics.squared_norms(positions - point))
     near = r < h
     if not near.any():
         return 0.0
