@@ -48,7 +48,10 @@ def state_bytes(s) -> int:
 
 
 def record(benchmark, s, per_call):
-    """per_call: particle-steps (or particle-passes) per call."""
+    """per_call: particle-steps (or particle-passes) per call. Nothing to record under
+    ``--benchmark-disable`` (a smoke run: each function once, no statistics)."""
+    if benchmark.stats is None:
+        return
     benchmark.extra_info.update({
         "fluid_particles": s.n_fluid, "particles": int(s.x.shape[0]), "threads": numba.get_num_threads(),
         "particle_steps_per_s": per_call / benchmark.stats.stats.mean,
