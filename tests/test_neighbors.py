@@ -157,6 +157,7 @@ def test_passes_work_on_all_fluid_and_the_wet_walls_only():
     rng = np.random.default_rng(5)
     n, h = 2000, 0.05
     x = rng.random((n, 2))
+    x[:, 1] **= 2                            # denser low down, as a settled fluid's lists are longer there
     wall = (x[:, 0] < 0.5).astype(np.int8)   # a half-plane of wall particles, half of them out of reach
     fp = np.zeros(ph.N_FLOAT)
     fp[ph.H] = h
@@ -167,6 +168,13 @@ def test_passes_work_on_all_fluid_and_the_wet_walls_only():
     listed = {int(j) for i in fluid for j in nbr[i, :count[i]] if wall[j]}
     np.testing.assert_array_equal(wet, sorted(listed))
     assert 0 < len(wet) < (wall == 1).sum() / 2
+    # the fluid's blocks: one per ph.BLOCK particles, covering it in order, equal in pairs to
+    # within one particle's list
+    bounds = spans[2:]
+    assert len(bounds) - 1 == -(-len(fluid) // ph.BLOCK) and bounds[0] == 0 and bounds[-1] == len(fluid)
+    assert np.all(np.diff(bounds) >= 0)
+    pairs = np.array([count[fluid[a:b]].sum() for a, b in zip(bounds[:-1], bounds[1:])])
+    assert pairs.max() - pairs.mean() <= count[fluid].max() and pairs.sum() == count[fluid].sum()
 
 
 @settings(max_examples=50, deadline=None)

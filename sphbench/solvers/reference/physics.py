@@ -74,16 +74,20 @@ BLOCK = 64
 @njit(cache=True, parallel=True)
 def in_parallel(stage, t, dt, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans, x_ref, fp, ip, gravity,
                 body, lo, hi, walled, period, origin):
-    """Run pass ``stage`` over the particles it concerns, BLOCK per task: WALLS over the wet
-    wall particles ``active[spans[0]:spans[1]]``, the others over the fluid ``active[:spans[0]]``
-    (``active_particles``). Returns two maxima over them: |a| for FORCES; |v| and the
-    displacement from ``x_ref`` for MOVE."""
-    first, last = (spans[0], spans[1]) if stage == WALLS else (0, spans[0])
-    nb = (last - first + BLOCK - 1) // BLOCK
+    """Run pass ``stage`` over the particles it concerns, one block per task: WALLS over the
+    wet wall particles ``active[spans[0]:spans[1]]`` in blocks of BLOCK, the others over the
+    fluid ``active[:spans[0]]`` in the blocks ``spans[2:]`` bounds, each holding about the
+    same number of pairs (``active_particles``). Returns two maxima over them: |a| for
+    FORCES; |v| and the displacement from ``x_ref`` for MOVE."""
+    walls = stage == WALLS
+    nb = (spans[1] - spans[0] + BLOCK - 1) // BLOCK if walls else spans.size - 3
     wrap = periodicity(period)
     out = np.zeros((nb, 2))
     for b in prange(nb):
-        start, stop = first + b * BLOCK, min(last, first + (b + 1) * BLOCK)
+        if walls:
+            start, stop = spans[0] + b * BLOCK, min(spans[1], spans[0] + (b + 1) * BLOCK)
+        else:
+            start, stop = spans[2 + b], spans[3 + b]
         if stage == FLUID:
             _fluid_states(start, stop, active, x, v, vb, nbr, count, wrap, fp, ip, rho, p)
         elif stage == WALLS:
@@ -415,22 +419,39 @@ def rebuild(x, v, rho, ids, wall, fp, period, origin, mask, maxnb):
 @njit(cache=True)
 def active_particles(wall, count):
     """The particles each pass works on, in memory order: the fluid ``active[:spans[0]]``,
-    then the wet wall particles ``active[spans[0]:spans[1]]``, those some fluid particle lists.
+    then the wet wall particles ``active[spans[0]:spans[1]]``, those some fluid particle lists;
+    ``spans[2:]`` bounds the fluid's blocks, one per BLOCK fluid particles, cut where they
+    hold equal shares of the fluid's pairs.
 
     The passes split this list, not the arrays, among threads: fluid and walls lie mixed in
     bucket order, and where a scene's fluid sits low in its box (a settled dam break), an even
-    split of the arrays gave one of two threads 61 % of the fluid pairs. A dry wall particle is
-    skipped: lists are symmetric, so no particle reads its state (in the 3D dam break, 14k of
-    18k)."""
+    split of the arrays gave one of two threads 61 % of the fluid pairs. Within the fluid, a
+    block low in it holds more pairs than one at its surface, and numba hands each thread one
+    contiguous run of blocks, hence blocks of equal pairs. A dry wall particle is skipped:
+    lists are symmetric, so no particle reads its state (in the 3D dam break, 14k of 18k)."""
     n = wall.size
     active = np.empty(n, dtype=np.int32)
-    spans = np.zeros(2, dtype=np.int64)
     k = 0
+    pairs = 0
     for i in range(n):
         if not wall[i]:
             active[k] = i
             k += 1
-    spans[0] = k
+            pairs += count[i]
+    nf = k
+    nb = (nf + BLOCK - 1) // BLOCK
+    spans = np.empty(3 + nb, dtype=np.int64)
+    spans[0] = nf
+    spans[2] = 0
+    b, seen = 1, 0
+    for q in range(nf):  # block b ends where the pairs so far pass b / nb of them
+        seen += count[active[q]]
+        while b < nb and seen * nb >= b * pairs:
+            spans[2 + b] = q + 1
+            b += 1
+    while b <= nb:
+        spans[2 + b] = nf
+        b += 1
     for i in range(n):
         if wall[i] and count[i] > 0:
             active[k] = i
