@@ -48,17 +48,23 @@ def test_a_new_install_of_the_same_sources_finds_the_cache(tmp_path):
     assert seen == [(0, 1), (1, 0)]  # (cache hits, misses): compiled once, then loaded
 
 
-def test_the_passes_compile_before_any_state_for_the_types_a_start_uses():
-    """``pass_signature`` stands for the arguments the solver passes: were it wrong, a first
-    start would compile the parallel passes twice."""
-    from sphbench import case as case_mod, kinds
+def test_the_passes_compile_once_per_set_of_terms_for_the_types_a_start_uses():
+    """``pass_signature`` stands for the arguments the solver passes (were it wrong, a first
+    start would compile the parallel passes twice), and the passes specialise on the scene's
+    force terms alone: a 2D and a 3D column share one compile, a channel flow with Morris
+    viscosity and a body force gets its own. A fresh process, so that no other test's scene
+    has compiled a variant before."""
     from sphbench.solvers.reference import physics as ph
-    from sphbench.solvers.reference.solver import ReferenceSolver, pass_signature
+    from sphbench.solvers.reference.solver import pass_signature
 
-    for over in (["resolution.particles_across=10"], ["dimension=3"]):
-        case = case_mod.load("hydrostatic", over)
-        ReferenceSolver().start(kinds.get(case.kind).build_scene(case))
-    assert [tuple(sig) for sig in ph.in_parallel.signatures] == [pass_signature()]
+    probe = ("from sphbench import case as c, kinds; from sphbench.solvers.reference import physics as ph; "
+             "from sphbench.solvers.reference.solver import ReferenceSolver\n"
+             "for name, over in (('hydrostatic', ['resolution.particles_across=10']), ('hydrostatic', ['dimension=3']), "
+             "('poiseuille', [])):\n"
+             "    case = c.load(name, over); ReferenceSolver().start(kinds.get(case.kind).build_scene(case))\n"
+             "print(repr([tuple(sig) for sig in ph.in_parallel.signatures]))")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout.strip()
+    assert out == repr([pass_signature(ph.VISC_ARTIFICIAL), pass_signature(ph.VISC_MORRIS)])
 
 
 @pytest.mark.skipif(bool(os.environ.get("NUMBA_CACHE_DIR")), reason="NUMBA_CACHE_DIR is set: the user's choice")

@@ -85,8 +85,8 @@ def test_density_and_force_pass(benchmark, dim, n):
     def passes():
         common = (s.x, s.v, s.vb, s.a, s.drho, s.wall, s.rho, s.p, *s.lists, s.x_ref, s.fp, s.ip, s.gravity, s.body,
                   s.lo, s.hi, s.walled, s.period, s.origin)
-        ph.update_fields(0.0, *common)
-        ph.in_parallel(np.int64(ph.FORCES), 0.0, 0.0, *common)
+        ph.update_fields(s._passes, s.terms, 0.0, *common)
+        s._passes(s.terms, np.int64(ph.FORCES), 0.0, 0.0, *common)
 
     timed(benchmark, n, passes)
     record(benchmark, s, s.n_fluid)

@@ -37,8 +37,9 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
-from numba import njit, prange
+from numba import literally, njit, prange, types
 
 from ... import scene
 from ...kernels import kernel_dw_r, kernel_lap, kernel_w
@@ -69,16 +70,36 @@ FLUID, WALLS, FORCES, MOVE = range(4)
 # break compiled for 52 s with one parallel loop per pass, 18 s like this); a call per block
 # of BLOCK particles costs nothing measurable.
 BLOCK = 64
+# The force loop's terms are fixed when it compiles (``terms``, a literal): each scene's loop
+# holds only the viscosity, density and pressure-gradient forms it uses. A term held in the
+# loop costs every pair whether taken or not (the compiler keeps the registers and loads of
+# every branch): the dam break's force pass took 0.80x the time without the Morris, Müller
+# and continuity code it never runs. A scene's first run compiles its own variant.
+TERM_VISC, TERM_CONTINUITY, TERM_ONE_SIDED = 3, 4, 8  # bits: the viscosity kind, then flags
+
+
+def force_terms(ip) -> int:
+    """The ``terms`` of a scene's integer parameters."""
+    return int(ip[VISC_KIND] | TERM_CONTINUITY * (ip[DENSITY] == DENSITY_CONTINUITY)
+               | TERM_ONE_SIDED * (ip[PGRAD] == PGRAD_SEED))
+
+
+def specialised(dispatcher, terms: int, *args):
+    """``dispatcher``'s code for ``terms`` and the types of ``args`` (the arguments after
+    it), compiled or loaded from the cache; called directly, since through the dispatcher a
+    literal argument costs each call a retyping (5 ms)."""
+    return dispatcher.compile((types.literal(terms), *map(numba.typeof, args)))
 
 
 @njit(cache=True, parallel=True)
-def in_parallel(stage, t, dt, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans, x_ref, fp, ip, gravity,
+def in_parallel(terms, stage, t, dt, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans, x_ref, fp, ip, gravity,
                 body, lo, hi, walled, period, origin):
     """Run pass ``stage`` over the particles it concerns, one block per task: WALLS over the
     wet wall particles ``active[spans[0]:spans[1]]`` in blocks of BLOCK, the others over the
     fluid ``active[:spans[0]]`` in the blocks ``spans[2:]`` bounds, each holding about the
     same number of pairs (``active_particles``). Returns two maxima over them: |a| for
-    FORCES; |v| and the displacement from ``x_ref`` for MOVE."""
+    FORCES; |v| and the displacement from ``x_ref`` for MOVE. ``terms``: ``force_terms``."""
+    literally(terms)
     walls = stage == WALLS
     nb = (spans[1] - spans[0] + BLOCK - 1) // BLOCK if walls else spans.size - 3
     wrap = periodicity(period)
@@ -94,7 +115,7 @@ def in_parallel(stage, t, dt, x, v, vb, a, drho, wall, rho, p, nbr, count, activ
             _wall_states(start, stop, active, t, x, v, wall, rho, p, nbr, count, wrap, fp, ip, gravity, vb)
         elif stage == FORCES:
             out[b, 0] = _accelerations(start, stop, active, t, x, v, vb, wall, rho, p, nbr, count, wrap, fp, ip,
-                                       gravity, body, lo, hi, walled, a, drho)
+                                       gravity, body, lo, hi, walled, a, drho, terms)
         else:
             out[b, 0], out[b, 1] = _moves(start, stop, active, dt, x, v, a, rho, drho, x_ref, wrap, period, origin,
                                           ip)
@@ -195,13 +216,13 @@ gravity_factor = njit(cache=True)(scene.gravity_factor)  # one definition, share
 
 @njit(cache=True, error_model="numpy")
 def _accelerations(start, stop, active, t, x, v, vb, wall, rho, p, nbr, count, wrap, fp, ip, gravity, body, lo, hi,
-                   walled, a, drho):
+                   walled, a, drho, terms):
     """FORCES: acceleration of fluid particles ``active[start:stop]`` (per unit mass): gravity
     and a constant body force, pressure (the one-sided form -(1/rho_i) sum_j V_j p_j grad W_ij,
     or the symmetric form of Monaghan 1992), viscosity (Müller et al. 2003 with the
     viscosity-kernel Laplacian, Monaghan 1992 artificial viscosity, or Morris et al. 1997 eq. 8)
     and the wall penalty; with continuity density also drho/dt (``drho``, see
-    ``continuity_rate``). Returns max |a|^2. Wall particles' rows of ``a`` and ``drho`` are
+    ``continuity_rate``), as ``terms`` (``force_terms``) selects. Returns max |a|^2. Wall particles' rows of ``a`` and ``drho`` are
     never written nor read."""
     dim = x.shape[1]
     gfac = gravity_factor(t, fp[RAMP])
@@ -216,10 +237,10 @@ def _accelerations(start, stop, active, t, x, v, vb, wall, rho, p, nbr, count, w
     # weak at every resolution (cubic, h/dx = 3, lattice sum), a floor that stops convergence at
     # fixed h/dx; particles keep r >~ dx apart, so a case may state a smaller one (viscosity.eta2)
     eps_morris = fp[ETA2] * hs * hs
-    continuity = ip[DENSITY] == DENSITY_CONTINUITY
+    continuity = terms & TERM_CONTINUITY != 0
     diffusion = 2.0 * fp[DELTA] * hs * c0  # Molteni & Colagrossi 2009: delta h c0, h the smoothing length
     # flags read once: loads from ip inside the pair loop are not hoisted by the compiler
-    symmetric, visc_kind, free_slip = ip[PGRAD] == PGRAD_SYMMETRIC, ip[VISC_KIND], not ip[NO_SLIP]
+    symmetric, visc_kind, free_slip = terms & TERM_ONE_SIDED == 0, terms & TERM_VISC, not ip[NO_SLIP]
     penalty = ip[PENALTY] != 0  # the box SDF only where the scene has penalty walls
     amax2 = 0.0
     for q in range(start, stop):
@@ -491,27 +512,28 @@ def _copy(src, dst):
 # update_fields and prepare are plain Python: numba generates a compiled caller's machine
 # code together with all it calls, so a compiled wrapper around the passes cost a first run
 # 1.7-2.5 s each of compiling the passes again; called once per run, they need no compiling.
-def update_fields(t, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans, x_ref, fp, ip, gravity, body, lo, hi,
-                  walled, period, origin):
+def update_fields(passes, terms, t, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans, x_ref, fp, ip, gravity,
+                  body, lo, hi, walled, period, origin):
     """Fluid density (by summation, else it is integrated) and pressure, then the wall
-    particles' pressure, density and velocity (``advance_to`` runs the same two passes)."""
+    particles' pressure, density and velocity (``advance_to`` runs the same two passes).
+    ``passes``: ``in_parallel`` for ``terms`` (``specialised``)."""
     for stage in (FLUID, WALLS):
-        in_parallel(np.int64(stage), t, 0.0, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans, x_ref, fp, ip,
-                    gravity, body, lo, hi, walled, period, origin)
+        passes(terms, np.int64(stage), t, 0.0, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans, x_ref, fp, ip,
+               gravity, body, lo, hi, walled, period, origin)
 
 
-def prepare(t, x, v, vb, a, drho, wall, rho, p, ids, x_ref, fp, ip, gravity, body, lo, hi, walled, period, origin, mask,
-            maxnb):
+def prepare(passes, terms, t, x, v, vb, a, drho, wall, rho, p, ids, x_ref, fp, ip, gravity, body, lo, hi, walled, period,
+            origin, mask, maxnb):
     """Lists, bucket order and fields of a fresh state: establishes what ``advance_to`` keeps."""
     nbr, count, active, spans, maxnb = rebuild(x, v, rho, ids, wall, fp, period, origin, mask, maxnb)
     x_ref[...] = x
-    update_fields(t, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans, x_ref, fp, ip, gravity, body, lo, hi,
-                  walled, period, origin)
+    update_fields(passes, terms, t, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans, x_ref, fp, ip, gravity,
+                  body, lo, hi, walled, period, origin)
     return nbr, count, active, spans, maxnb
 
 
 @njit(cache=True)
-def advance_to(t, t_end, max_steps, x, v, vb, a, drho, wall, rho, p, ids, nbr, count, active, spans, x_ref, fp, ip,
+def advance_to(terms, t, t_end, max_steps, x, v, vb, a, drho, wall, rho, p, ids, nbr, count, active, spans, x_ref, fp, ip,
                gravity, body, lo, hi, walled, period, origin, mask, maxnb, dt_log, limiter_counts):
     """Symplectic Euler steps (v += a dt; x += v dt; rho += drho dt) until t_end or max_steps.
 
@@ -521,22 +543,23 @@ def advance_to(t, t_end, max_steps, x, v, vb, a, drho, wall, rho, p, ids, nbr, c
     changes nothing in it, except that the step reaching ``t_end`` is shortened to land there.
     Lists (and the bucket order of the arrays, which keeps neighbours close in memory) are
     rebuilt when a particle has moved SKIN h / 2. Returns (t, steps, status, maxnb, nbr, count,
-    active, spans).
+    active, spans). ``terms``: ``force_terms``.
     """
+    literally(terms)
     steps = 0
     status = OK
     vmax = _max_norm(v)
     while steps < max_steps and t < t_end:
-        amax = in_parallel(np.int64(FORCES), t, 0.0, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans, x_ref,
-                           fp, ip, gravity, body, lo, hi, walled, period, origin)[0]
+        amax = in_parallel(terms, np.int64(FORCES), t, 0.0, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans,
+                           x_ref, fp, ip, gravity, body, lo, hi, walled, period, origin)[0]
         if not (math.isfinite(vmax) and math.isfinite(amax)):
             status = NONFINITE
             break
         dt, lim = time_step(vmax, amax, fp, ip)
         if t + dt >= t_end:
             dt, lim = t_end - t, LIM_OUTPUT
-        vmax, moved = in_parallel(np.int64(MOVE), t, dt, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans,
-                                  x_ref, fp, ip, gravity, body, lo, hi, walled, period, origin)
+        vmax, moved = in_parallel(terms, np.int64(MOVE), t, dt, x, v, vb, a, drho, wall, rho, p, nbr, count, active,
+                                  spans, x_ref, fp, ip, gravity, body, lo, hi, walled, period, origin)
         t = t_end if lim == LIM_OUTPUT else t + dt
         dt_log[steps] = dt
         limiter_counts[lim] += 1
@@ -545,6 +568,6 @@ def advance_to(t, t_end, max_steps, x, v, vb, a, drho, wall, rho, p, ids, nbr, c
             nbr, count, active, spans, maxnb = rebuild(x, v, rho, ids, wall, fp, period, origin, mask, maxnb)
             _copy(x, x_ref)
         for stage in (FLUID, WALLS):  # update_fields
-            in_parallel(np.int64(stage), t, 0.0, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans, x_ref,
-                        fp, ip, gravity, body, lo, hi, walled, period, origin)
+            in_parallel(terms, np.int64(stage), t, 0.0, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans,
+                        x_ref, fp, ip, gravity, body, lo, hi, walled, period, origin)
     return t, steps, status, maxnb, nbr, count, active, spans

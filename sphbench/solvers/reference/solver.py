@@ -39,16 +39,36 @@ def rest_mass(kernel: str, dim: int, dx: float, h: float, rho0: float) -> float:
     return rho0 / float(np.sum(kernels.get(kernel, dim).w(np.sqrt(np.sum(pts**2, axis=1)), h)))
 
 
-def pass_signature() -> tuple:
-    """The argument types of ``ph.in_parallel`` as ``ReferenceSolver`` calls it, from arrays of
-    the dtypes ``set_up`` and ``ph.rebuild`` make, so the passes compile before any state
-    exists (the types are the same in 2D and 3D)."""
+def pass_signature(terms: int) -> tuple:
+    """The argument types of ``ph.in_parallel`` as ``ReferenceSolver`` calls it for a scene of
+    ``terms`` (``ph.force_terms``), from arrays of the dtypes ``set_up`` and ``ph.rebuild``
+    make, so the passes compile before any state exists (the types are the same in 2D and 3D)."""
     f1, f2 = np.empty(1), np.empty((1, 1))
     state = (f2, f2, f2, f2, f1, np.empty(1, np.int8), f1, f1)  # x, v, vb, a, drho, wall, rho, p
     lists = (np.empty((1, 1), np.int32), np.empty(1, np.int64), np.empty(1, np.int32), np.empty(1, np.int64))
     scalars = (np.int64(ph.FLUID), 0.0, 0.0)  # stage, t, dt
     rest = (f2, f1, np.empty(1, np.int64), f1, f1, f1, f1, np.empty(1, np.bool_), f1, f1)
-    return tuple(numba.typeof(arg) for arg in (*scalars, *state, *lists, *rest))
+    return (numba.types.literal(terms), *(numba.typeof(arg) for arg in (*scalars, *state, *lists, *rest)))
+
+
+def integer_parameters(scene: Scene) -> np.ndarray:
+    """The integer parameters (``ph.K_DENS`` ...) of ``scene``: kernels and the forms of each term."""
+    p = scene.physics
+    ip = np.zeros(ph.N_INT, dtype=np.int64)
+    ip[ph.K_DENS] = kernels.kernel_id(p.kernels["density"])
+    ip[ph.K_PRES] = kernels.kernel_id(p.kernels["pressure"])
+    ip[ph.K_VISC] = kernels.kernel_id(p.kernels["viscosity"])
+    ip[ph.EOS_KIND] = ph.EOS_TAIT if p.eos.kind == "tait" else ph.EOS_LINEAR
+    ip[ph.CLAMP] = int(p.eos.clamp_negative)
+    ip[ph.PGRAD] = ph.PGRAD_SYMMETRIC if p.pressure_gradient == "symmetric" else ph.PGRAD_SEED
+    kinds = {"seed": ph.VISC_SEED, "morris": ph.VISC_MORRIS, "artificial": ph.VISC_ARTIFICIAL}
+    ip[ph.VISC_KIND] = ph.VISC_NONE if p.viscosity is None else kinds.get(p.viscosity.kind, ph.VISC_NONE)
+    ip[ph.HAS_GRAVITY] = int(p.gravity is not None)
+    ip[ph.PENALTY] = int(p.boundary.kind == "penalty")
+    ip[ph.NO_SLIP] = int(p.boundary.slip == "no_slip")
+    ip[ph.HAS_BODY] = int(p.body_force is not None)
+    ip[ph.DENSITY] = ph.DENSITY_CONTINUITY if p.density.kind == "continuity" else ph.DENSITY_SUMMATION
+    return ip
 
 
 class ReferenceSolver:
@@ -94,7 +114,7 @@ class ReferenceSolver:
         helper = precompile.launch()
         try:
             if helper is not None:  # the passes here while the helper compiles the search
-                ph.in_parallel.compile(pass_signature())
+                ph.in_parallel.compile(pass_signature(ph.force_terms(integer_parameters(scene))))
             self.set_up(scene)
             precompile.wait(helper)
             self._compile()
@@ -110,8 +130,9 @@ class ReferenceSolver:
         p = scene.physics
         eos, visc = p.eos, p.viscosity
         self.fp = np.zeros(ph.N_FLOAT)
-        self.ip = np.zeros(ph.N_INT, dtype=np.int64)
-        fp, ip = self.fp, self.ip
+        self.ip = integer_parameters(scene)
+        self.terms = ph.force_terms(self.ip)
+        fp = self.fp
         fp[ph.H], fp[ph.DX] = scene.support_radius, scene.spacing
         fp[ph.MASS] = rest_mass(p.kernels["density"], d, scene.spacing, scene.support_radius, eos.rho0)
         fp[ph.RHO0], fp[ph.C0], fp[ph.GAMMA] = eos.rho0, eos.sound_speed, eos.exponent
@@ -119,25 +140,13 @@ class ReferenceSolver:
         # default k_s: a wall as stiff as the fluid, a ~ c0^2 * depth / dx^2 (module doc of physics)
         fp[ph.KS] = p.boundary.stiffness or (eos.sound_speed / scene.spacing) ** 2
         fp[ph.RAMP], fp[ph.CFL] = p.gravity_ramp, scene.cfl
-        ip[ph.K_DENS] = kernels.kernel_id(p.kernels["density"])
-        ip[ph.K_PRES] = kernels.kernel_id(p.kernels["pressure"])
-        ip[ph.K_VISC] = kernels.kernel_id(p.kernels["viscosity"])
-        ip[ph.EOS_KIND] = ph.EOS_TAIT if eos.kind == "tait" else ph.EOS_LINEAR
-        ip[ph.CLAMP] = int(eos.clamp_negative)
-        ip[ph.PGRAD] = ph.PGRAD_SYMMETRIC if p.pressure_gradient == "symmetric" else ph.PGRAD_SEED
-        ip[ph.VISC_KIND] = ph.VISC_NONE
-        if visc is not None and visc.kind == "seed":
-            ip[ph.VISC_KIND], fp[ph.NU] = ph.VISC_SEED, visc.nu
-        elif visc is not None and visc.kind == "morris":
-            ip[ph.VISC_KIND], fp[ph.NU], fp[ph.ETA2] = ph.VISC_MORRIS, visc.nu, visc.eta2
+        if visc is not None and visc.kind in ("seed", "morris"):
+            fp[ph.NU] = visc.nu
+        if visc is not None and visc.kind == "morris":
+            fp[ph.ETA2] = visc.eta2
         elif visc is not None and visc.kind == "artificial":
-            ip[ph.VISC_KIND], fp[ph.ALPHA] = ph.VISC_ARTIFICIAL, visc.alpha
-        ip[ph.HAS_GRAVITY] = int(p.gravity is not None)
-        ip[ph.PENALTY] = int(p.boundary.kind == "penalty")
-        ip[ph.NO_SLIP] = int(p.boundary.slip == "no_slip")
+            fp[ph.ALPHA] = visc.alpha
         self.gravity = np.zeros(d) if p.gravity is None else np.asarray(p.gravity, float)
-        ip[ph.HAS_BODY] = int(p.body_force is not None)
-        ip[ph.DENSITY] = ph.DENSITY_CONTINUITY if p.density.kind == "continuity" else ph.DENSITY_SUMMATION
         fp[ph.DELTA] = p.density.delta
         self.body = np.zeros(d) if p.body_force is None else np.asarray(p.body_force, float)
         box = scene.container
@@ -175,16 +184,19 @@ class ReferenceSolver:
         return (self.x, self.v, self.vb, self.a, self.drho, self.wall, self.rho, self.p, self.ids, self.x_ref)
 
     def _prepare(self, x, v, vb, a, drho, wall, rho, p, ids, x_ref):
-        return ph.prepare(self.t, x, v, vb, a, drho, wall, rho, p, ids, x_ref, self.fp, self.ip, self.gravity,
+        return ph.prepare(self._passes, self.terms, self.t, x, v, vb, a, drho, wall, rho, p, ids, x_ref, self.fp, self.ip, self.gravity,
                           self.body, self.lo, self.hi, self.walled, self.period, self.origin, self.mask, self.maxnb)
 
     def _advance_to(self, t_end, max_steps, x, v, vb, a, drho, wall, rho, p, ids, x_ref, lists, lim):
         """At most as many steps as the dt log holds (the compiled loop does not check bounds).
         ``lists``: (nbr, count, active, spans), as ``ph.rebuild`` returns them."""
-        return ph.advance_to(self.t, t_end, min(max_steps, self._dt_buf.size), x, v, vb, a, drho, wall, rho, p,
-                             ids, *lists, x_ref,
-                             self.fp, self.ip, self.gravity, self.body, self.lo, self.hi, self.walled,
-                             self.period, self.origin, self.mask, self.maxnb, self._dt_buf, lim)
+        return self._steps(*self._step_arguments(t_end, max_steps, x, v, vb, a, drho, wall, rho, p, ids, x_ref, lists,
+                                                 lim))
+
+    def _step_arguments(self, t_end, max_steps, x, v, vb, a, drho, wall, rho, p, ids, x_ref, lists, lim) -> tuple:
+        return (self.terms, self.t, t_end, min(max_steps, self._dt_buf.size), x, v, vb, a, drho, wall, rho, p, ids,
+                *lists, x_ref, self.fp, self.ip, self.gravity, self.body, self.lo, self.hi, self.walled, self.period,
+                self.origin, self.mask, self.maxnb, self._dt_buf, lim)
 
     def rebuild_arguments(self) -> tuple:
         return (self.x, self.v, self.rho, self.ids, self.wall, self.fp, self.period, self.origin, self.mask,
@@ -194,8 +206,11 @@ class ReferenceSolver:
         """JIT-compile (or load from cache) on a copy of the state, so stepping excludes it;
         then build the lists and fields of the initial state."""
         copies = [arr.copy() for arr in self._fields()]
+        self._passes = ph.in_parallel.compile(pass_signature(self.terms))
         *lists, _ = self._prepare(*copies)
-        self._advance_to(1e-12, 1, *copies, lists, self._lim.copy())
+        lim = self._lim.copy()
+        self._steps = ph.specialised(ph.advance_to, *self._step_arguments(1e-12, 1, *copies, lists, lim))
+        self._advance_to(1e-12, 1, *copies, lists, lim)
         *self.lists, self.maxnb = self._prepare(*self._fields())
         precompile.mark_complete()
 
