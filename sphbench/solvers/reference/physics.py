@@ -239,6 +239,8 @@ def _accelerations(start, stop, active, t, x, v, vb, wall, rho, p, nbr, count, w
     eps_morris = fp[ETA2] * hs * hs
     continuity = terms & TERM_CONTINUITY != 0
     diffusion = 2.0 * fp[DELTA] * hs * c0  # Molteni & Colagrossi 2009: delta h c0, h the smoothing length
+    rho0, gamma, tait, has_gravity = fp[RHO0], fp[GAMMA], ip[EOS_KIND] == EOS_TAIT, ip[HAS_GRAVITY] != 0
+    g0, g1, g2 = gravity[0], gravity[1], gravity[2] if dim == 3 else 0.0
     # flags read once: loads from ip inside the pair loop are not hoisted by the compiler
     symmetric, visc_kind, free_slip = terms & TERM_ONE_SIDED == 0, terms & TERM_VISC, not ip[NO_SLIP]
     penalty = ip[PENALTY] != 0  # the box SDF only where the scene has penalty walls
@@ -273,7 +275,11 @@ def _accelerations(start, stop, active, t, x, v, vb, wall, rho, p, nbr, count, w
             r = math.sqrt(r2)
             dw_r = kernel_dw_r(kp, dim, r, h)  # grad W_ij = dw_r * x_ij
             if continuity:
-                dr += continuity_rate(i, j, x0, x1, x2, dw_r, v, wall, rho, m, diffusion, gfac, gravity, fp, ip)
+                dvx = (v[i, 0] - v[j, 0]) * x0 + (v[i, 1] - v[j, 1]) * x1
+                if dim == 3:
+                    dvx += (v[i, 2] - v[j, 2]) * x2
+                dr += continuity_rate(dvx, dw_r, x0, x1, x2, rho[i], rho[j], wall[j] == 0, m, diffusion, gfac, g0, g1,
+                                      g2, rho0, c0, gamma, tait, has_gravity, dim)
             if symmetric:  # Monaghan 1992 (ARA&A 30:543), momentum-conserving
                 coef = -m * (pi_r2 + p[j] / (rho[j] * rho[j]))
             else:  # one-sided: a_i = -(1/rho_i) sum_j (m_j/rho_j) p_j grad W_ij
@@ -324,28 +330,25 @@ def _accelerations(start, stop, active, t, x, v, vb, wall, rho, p, nbr, count, w
 
 
 @njit(cache=True, inline="always")
-def continuity_rate(i, j, x0, x1, x2, dw_r, v, wall, rho, m, diffusion, gfac, gravity, fp, ip):
+def continuity_rate(dvx, dw_r, x0, x1, x2, rho_i, rho_j, fluid_j, m, diffusion, gfac, g0, g1, g2, rho0, c0, gamma,
+                    tait, has_gravity, dim):
     """Pair j's share of drho_i/dt: m_j (v_i - v_j) . grad W_ij (Monaghan 1992; wall particles
-    at rest), plus, between fluid particles, the density diffusion of Molteni & Colagrossi
-    (2009), 2 delta h_s c0 (rho_j - rho_i - rho^H_ji) (x_j - x_i) . grad W_ij / r^2 V_j, whose
-    hydrostatic density difference rho^H_ji (Fourtakas et al. 2019) keeps it from diffusing
-    the column's own stratification."""
-    dim = v.shape[1]
-    dvx = (v[i, 0] - v[j, 0]) * x0 + (v[i, 1] - v[j, 1]) * x1
-    if dim == 3:
-        dvx += (v[i, 2] - v[j, 2]) * x2
+    at rest), with ``dvx`` = (v_i - v_j) . x_ij, plus, between fluid particles, the density
+    diffusion of Molteni & Colagrossi (2009), 2 delta h_s c0 (rho_j - rho_i - rho^H_ji)
+    (x_j - x_i) . grad W_ij / r^2 V_j, whose hydrostatic density difference rho^H_ji
+    (Fourtakas et al. 2019) keeps it from diffusing the column's own stratification.
+    Scalars only: an array handed to an inlined function in a pair loop costs a reference
+    count per pair (with arrays, the force pass took 1.8x its time under continuity density)."""
     out = m * dw_r * dvx
-    if diffusion > 0.0 and not wall[j]:
-        rho0 = fp[RHO0]
-        dp = -rho0 * gfac * (gravity[0] * x0 + gravity[1] * x1 + (gravity[2] * x2 if dim == 3 else 0.0)) \
-            if ip[HAS_GRAVITY] else 0.0  # p_j - p_i at rest
-        if ip[EOS_KIND] == EOS_TAIT:
-            gamma = fp[GAMMA]
-            drho_h = rho0 * ((1.0 + dp * gamma / (rho0 * fp[C0] * fp[C0])) ** (1.0 / gamma) - 1.0)
+    if diffusion > 0.0 and fluid_j:
+        dp = -rho0 * gfac * (g0 * x0 + g1 * x1 + (g2 * x2 if dim == 3 else 0.0)) \
+            if has_gravity else 0.0  # p_j - p_i at rest
+        if tait:
+            drho_h = rho0 * ((1.0 + dp * gamma / (rho0 * c0 * c0)) ** (1.0 / gamma) - 1.0)
         else:
-            drho_h = dp / (fp[C0] * fp[C0])
+            drho_h = dp / (c0 * c0)
         # (x_j - x_i) . grad W_ij / r^2 = -dw_r
-        out -= diffusion * (rho[j] - rho[i] - drho_h) * dw_r * m / rho[j]
+        out -= diffusion * (rho_j - rho_i - drho_h) * dw_r * m / rho_j
     return out
 
 
