@@ -63,6 +63,9 @@ OK, NONFINITE = 0, 1
 # Stages of ``in_parallel``, passed as np.int64(STAGE): a bare constant would be typed as a
 # literal and compile the parallel loop once per stage.
 FLUID, WALLS, FORCES, MOVE = range(4)
+# Pair loops read a neighbour's index as unsigned (np.uint32): numba wraps a negative index
+# around at every array access, a compare and select per load that an unsigned one skips
+# (full steps 0.93-0.96x, bit for bit the same).
 # Every pass runs through one parallel loop (``in_parallel``) over blocks of particles, each
 # block handed to a plain compiled function holding its loop. Numba spends 1.5-2.5 s compiling
 # each parallel function whatever its size, and several seconds more where a pair loop (with
@@ -144,7 +147,7 @@ def _fluid_states(start, stop, active, x, v, vb, nbr, count, wrap, fp, ip, rho, 
         if summation:
             s = w0
             for c in range(count[i]):
-                j = nbr[i, c]
+                j = np.uint32(nbr[i, c])
                 d0, d1, d2 = separation(x, i, x, j, wrap)
                 s += kernel_w(kid, dim, math.sqrt(d0 * d0 + d1 * d1 + d2 * d2), h)  # 0 in the lists' skin
             rho[i] = m * s
@@ -182,7 +185,7 @@ def _wall_states(start, stop, active, t, x, v, wall, rho, p, nbr, count, wrap, f
         sp = 0.0
         v0 = v1 = v2 = 0.0
         for c in range(count[i]):
-            j = nbr[i, c]
+            j = np.uint32(nbr[i, c])
             if wall[j]:
                 continue
             x0, x1, x2 = separation(x, i, x, j, wrap)
@@ -261,7 +264,7 @@ def _accelerations(start, stop, active, t, x, v, vb, wall, rho, p, nbr, count, w
                 a2 += body[2]
         pi_r2 = p[i] / (rho[i] * rho[i])
         for c in range(count[i]):
-            j = nbr[i, c]
+            j = np.uint32(nbr[i, c])
             x0, x1, x2 = separation(x, i, x, j, wrap)
             v0 = v[i, 0] - vb[j, 0]
             v1 = v[i, 1] - vb[j, 1]
