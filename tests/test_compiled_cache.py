@@ -59,8 +59,8 @@ def test_the_passes_compile_once_per_set_of_terms_for_the_types_a_start_uses():
 
     probe = ("from sphbench import case as c, kinds; from sphbench.solvers.reference import physics as ph; "
              "from sphbench.solvers.reference.solver import ReferenceSolver\n"
-             "for name, over in (('hydrostatic', ['resolution.particles_across=10']), ('hydrostatic', ['dimension=3']), "
-             "('poiseuille', [])):\n"
+             "for name, over in (('hydrostatic', ['resolution.particles_across=10']), "
+             "('hydrostatic', ['dimension=3']), ('poiseuille', [])):\n"
              "    case = c.load(name, over); ReferenceSolver().start(kinds.get(case.kind).build_scene(case))\n"
              "print(repr([tuple(sig) for sig in ph.in_parallel.signatures]))")
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout.strip()

@@ -76,8 +76,8 @@ BLOCK = 64
 # The force loop's terms are fixed when it compiles (``terms``, a literal): each scene's loop
 # holds only the viscosity, density and pressure-gradient forms it uses. A term held in the
 # loop costs every pair whether taken or not (the compiler keeps the registers and loads of
-# every branch): the dam break's force pass took 0.80x the time without the Morris, Müller
-# and continuity code it never runs. A scene's first run compiles its own variant.
+# every branch): without the Morris, Müller and continuity code it never runs, the dam break's
+# force pass takes 0.73x the time. A scene's first run compiles its own variant.
 TERM_VISC, TERM_CONTINUITY, TERM_ONE_SIDED = 3, 4, 8  # bits: the viscosity kind, then flags
 
 
@@ -95,8 +95,8 @@ def specialised(dispatcher, terms: int, *args):
 
 
 @njit(cache=True, parallel=True)
-def in_parallel(terms, stage, t, dt, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans, x_ref, fp, ip, gravity,
-                body, lo, hi, walled, period, origin):
+def in_parallel(terms, stage, t, dt, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans, x_ref, fp, ip,
+                gravity, body, lo, hi, walled, period, origin):
     """Run pass ``stage`` over the particles it concerns, one block per task: WALLS over the
     wet wall particles ``active[spans[0]:spans[1]]`` in blocks of BLOCK, the others over the
     fluid ``active[:spans[0]]`` in the blocks ``spans[2:]`` bounds, each holding about the
@@ -225,8 +225,8 @@ def _accelerations(start, stop, active, t, x, v, vb, wall, rho, p, nbr, count, w
     or the symmetric form of Monaghan 1992), viscosity (Müller et al. 2003 with the
     viscosity-kernel Laplacian, Monaghan 1992 artificial viscosity, or Morris et al. 1997 eq. 8)
     and the wall penalty; with continuity density also drho/dt (``drho``, see
-    ``continuity_rate``), as ``terms`` (``force_terms``) selects. Returns max |a|^2. Wall particles' rows of ``a`` and ``drho`` are
-    never written nor read."""
+    ``continuity_rate``), as ``terms`` (``force_terms``) selects. Returns max |a|^2. Wall
+    particles' rows of ``a`` and ``drho`` are never written nor read."""
     dim = x.shape[1]
     gfac = gravity_factor(t, fp[RAMP])
     h, m, c0, nu, alpha = fp[H], fp[MASS], fp[C0], fp[NU], fp[ALPHA]
@@ -524,12 +524,12 @@ def update_fields(passes, terms, t, x, v, vb, a, drho, wall, rho, p, nbr, count,
     particles' pressure, density and velocity (``advance_to`` runs the same two passes).
     ``passes``: ``in_parallel`` for ``terms`` (``specialised``)."""
     for stage in (FLUID, WALLS):
-        passes(terms, np.int64(stage), t, 0.0, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans, x_ref, fp, ip,
-               gravity, body, lo, hi, walled, period, origin)
+        passes(terms, np.int64(stage), t, 0.0, x, v, vb, a, drho, wall, rho, p, nbr, count, active, spans, x_ref, fp,
+               ip, gravity, body, lo, hi, walled, period, origin)
 
 
-def prepare(passes, terms, t, x, v, vb, a, drho, wall, rho, p, ids, x_ref, fp, ip, gravity, body, lo, hi, walled, period,
-            origin, mask, maxnb):
+def prepare(passes, terms, t, x, v, vb, a, drho, wall, rho, p, ids, x_ref, fp, ip, gravity, body, lo, hi, walled,
+            period, origin, mask, maxnb):
     """Lists, bucket order and fields of a fresh state: establishes what ``advance_to`` keeps."""
     nbr, count, active, spans, maxnb = rebuild(x, v, rho, ids, wall, fp, period, origin, mask, maxnb)
     x_ref[...] = x
@@ -539,8 +539,8 @@ def prepare(passes, terms, t, x, v, vb, a, drho, wall, rho, p, ids, x_ref, fp, i
 
 
 @njit(cache=True)
-def advance_to(terms, t, t_end, max_steps, x, v, vb, a, drho, wall, rho, p, ids, nbr, count, active, spans, x_ref, fp, ip,
-               gravity, body, lo, hi, walled, period, origin, mask, maxnb, dt_log, limiter_counts):
+def advance_to(terms, t, t_end, max_steps, x, v, vb, a, drho, wall, rho, p, ids, nbr, count, active, spans, x_ref, fp,
+               ip, gravity, body, lo, hi, walled, period, origin, mask, maxnb, dt_log, limiter_counts):
     """Symplectic Euler steps (v += a dt; x += v dt; rho += drho dt) until t_end or max_steps.
 
     Between calls the state is complete: the lists (``nbr``, ``count``, ``active``, ``spans``,

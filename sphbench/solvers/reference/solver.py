@@ -184,8 +184,9 @@ class ReferenceSolver:
         return (self.x, self.v, self.vb, self.a, self.drho, self.wall, self.rho, self.p, self.ids, self.x_ref)
 
     def _prepare(self, x, v, vb, a, drho, wall, rho, p, ids, x_ref):
-        return ph.prepare(self._passes, self.terms, self.t, x, v, vb, a, drho, wall, rho, p, ids, x_ref, self.fp, self.ip, self.gravity,
-                          self.body, self.lo, self.hi, self.walled, self.period, self.origin, self.mask, self.maxnb)
+        return ph.prepare(self._passes, self.terms, self.t, x, v, vb, a, drho, wall, rho, p, ids, x_ref, self.fp,
+                          self.ip, self.gravity, self.body, self.lo, self.hi, self.walled, self.period, self.origin,
+                          self.mask, self.maxnb)
 
     def _advance_to(self, t_end, max_steps, x, v, vb, a, drho, wall, rho, p, ids, x_ref, lists, lim):
         """At most as many steps as the dt log holds (the compiled loop does not check bounds).
