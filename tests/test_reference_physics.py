@@ -154,3 +154,31 @@ def test_density_diffusion_needs_continuity():
     from sphbench.case import CaseError
     with pytest.raises(CaseError, match="physics.density.delta: density diffusion needs kind = 'continuity'"):
         case_mod.load("hydrostatic", ["physics.density.delta=0.1"])
+
+
+def test_lists_widened_mid_run_change_nothing():
+    """The lists' width (``maxnb``) is a guess that grows when a rebuild finds more
+    neighbours; what is kept per pair slot (the density pass's pair distances, which the
+    force pass reads) is then reallocated. A run whose lists are rebuilt narrower and widened
+    mid-run gives the same numbers as one that keeps them."""
+    from sphbench import case as case_mod, kinds
+    from sphbench.solvers.reference import physics as ph
+
+    case = case_mod.load("dam_break", ["resolution.particles_across=10"])
+    scene = kinds.get(case.kind).build_scene(case)
+    frames, widths = [], []
+    for narrow in (False, True):
+        s = ReferenceSolver()
+        s.start(scene)
+        s.advance(0.02)
+        if narrow:
+            s.maxnb = 4  # the next rebuild lists more than 4 and retries wider
+        frames.append(s.advance(0.06))
+        widths.append((s.lists[0].shape[1], s.lists[4].shape))
+    assert widths[0][0] != widths[1][0] and widths[1][1] == (scene.n_particles, widths[1][0])
+    for name in ("positions", "velocities", "density", "pressure"):
+        np.testing.assert_array_equal(getattr(frames[0], name), getattr(frames[1], name))
+    nbr, spans = np.empty((10, 8), np.int32), np.array([6, 0, 0, 6])
+    kept = np.empty((6, 8))
+    assert ph.pair_distances(nbr, spans, kept) is kept
+    assert ph.pair_distances(nbr, spans, np.empty((6, 4))).shape == (6, 8)

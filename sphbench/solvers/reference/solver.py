@@ -45,7 +45,7 @@ def pass_signature(terms: int) -> tuple:
     make, so the passes compile before any state exists (the types are the same in 2D and 3D)."""
     f1, f2 = np.empty(1), np.empty((1, 1))
     state = (f2, f2, f2, f2, f1, np.empty(1, np.int8), f1, f1)  # x, v, vb, a, drho, wall, rho, p
-    lists = (np.empty((1, 1), np.int32), np.empty(1, np.int64), np.empty(1, np.int32), np.empty(1, np.int64))
+    lists = (np.empty((1, 1), np.int32), np.empty(1, np.int64), np.empty(1, np.int32), np.empty(1, np.int64), f2)
     scalars = (np.int64(ph.FLUID), 0.0, 0.0)  # stage, t, dt
     rest = (f2, f1, np.empty(1, np.int64), f1, f1, f1, f1, np.empty(1, np.bool_), f1, f1)
     return (numba.types.literal(terms), *(numba.typeof(arg) for arg in (*scalars, *state, *lists, *rest)))
@@ -190,7 +190,7 @@ class ReferenceSolver:
 
     def _advance_to(self, t_end, max_steps, x, v, vb, a, drho, wall, rho, p, ids, x_ref, lists, lim):
         """At most as many steps as the dt log holds (the compiled loop does not check bounds).
-        ``lists``: (nbr, count, active, spans), as ``ph.rebuild`` returns them."""
+        ``lists``: (nbr, count, active, spans, dist), as ``ph.prepare`` returns them."""
         return self._steps(*self._step_arguments(t_end, max_steps, x, v, vb, a, drho, wall, rho, p, ids, x_ref, lists,
                                                  lim))
 
