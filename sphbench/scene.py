@@ -91,9 +91,11 @@ class Scene:
         spaced series over one run meet only to rounding, and a second observation 1e-17 s
         after the first cost a step of that length (the run's dt_min) and a filter's sample
         counted twice."""
-        samples = self.sample_times
-        if samples.size and self.output_times.size:
-            gap = np.abs(samples[:, None] - self.output_times[None, :]).min(axis=1)
+        samples, outputs = self.sample_times, self.output_times  # both increasing (the case checks outputs)
+        if samples.size and outputs.size:  # the nearest output on either side, not a samples x outputs table
+            k = np.searchsorted(outputs, samples)
+            gap = np.minimum(np.abs(samples - outputs[np.maximum(k - 1, 0)]),
+                             np.abs(samples - outputs[np.minimum(k, outputs.size - 1)]))
             samples = samples[gap > OBSERVATION_TOLERANCE * self.end_time]
         times = np.union1d(self.output_times, samples)
         return times, np.isin(times, self.output_times)

@@ -66,6 +66,7 @@ FLUID, WALLS, FORCES, MOVE = range(4)
 # Pair loops read a neighbour's index as unsigned (np.uint32): numba wraps a negative index
 # around at every array access, a compare and select per load that an unsigned one skips
 # (full steps 0.93-0.96x, bit for bit the same).
+
 # Every pass runs through one parallel loop (``in_parallel``) over blocks of particles, each
 # block handed to a plain compiled function holding its loop. Numba spends 1.5-2.5 s compiling
 # each parallel function whatever its size, and several seconds more where a pair loop (with

@@ -140,11 +140,12 @@ class ReferenceSolver:
         # default k_s: a wall as stiff as the fluid, a ~ c0^2 * depth / dx^2 (module doc of physics)
         fp[ph.KS] = p.boundary.stiffness or (eos.sound_speed / scene.spacing) ** 2
         fp[ph.RAMP], fp[ph.CFL] = p.gravity_ramp, scene.cfl
-        if visc is not None and visc.kind in ("seed", "morris"):
+        kind = None if visc is None else visc.kind
+        if kind in ("seed", "morris"):
             fp[ph.NU] = visc.nu
-        if visc is not None and visc.kind == "morris":
+        if kind == "morris":
             fp[ph.ETA2] = visc.eta2
-        elif visc is not None and visc.kind == "artificial":
+        if kind == "artificial":
             fp[ph.ALPHA] = visc.alpha
         self.gravity = np.zeros(d) if p.gravity is None else np.asarray(p.gravity, float)
         fp[ph.DELTA] = p.density.delta
