@@ -51,20 +51,21 @@ def test_a_new_install_of_the_same_sources_finds_the_cache(tmp_path):
 def test_the_passes_compile_once_per_set_of_terms_for_the_types_a_start_uses():
     """``pass_signature`` stands for the arguments the solver passes (were it wrong, a first
     start would compile the parallel passes twice), and the passes specialise on the scene's
-    force terms alone: a 2D and a 3D column share one compile, a channel flow with Morris
-    viscosity and a body force gets its own. A fresh process, so that no other test's scene
-    has compiled a variant before."""
+    force terms and dimension alone: a 2D column at two resolutions shares one compile, a 3D
+    column gets its own, and so does a channel flow with Morris viscosity and a body force. A
+    fresh process, so that no other test's scene has compiled a variant before."""
     from sphbench.solvers.reference import physics as ph
     from sphbench.solvers.reference.solver import pass_signature
 
     probe = ("from sphbench import case as c, kinds; from sphbench.solvers.reference import physics as ph; "
              "from sphbench.solvers.reference.solver import ReferenceSolver\n"
-             "for name, over in (('hydrostatic', ['resolution.particles_across=10']), "
+             "for name, over in (('hydrostatic', ['resolution.particles_across=10']), ('hydrostatic', []), "
              "('hydrostatic', ['dimension=3']), ('poiseuille', [])):\n"
              "    case = c.load(name, over); ReferenceSolver().start(kinds.get(case.kind).build_scene(case))\n"
              "print(repr([tuple(sig) for sig in ph.in_parallel.signatures]))")
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout.strip()
-    assert out == repr([pass_signature(ph.VISC_ARTIFICIAL), pass_signature(ph.VISC_MORRIS)])
+    assert out == repr([pass_signature(ph.VISC_ARTIFICIAL), pass_signature(ph.VISC_ARTIFICIAL | ph.TERM_3D),
+                        pass_signature(ph.VISC_MORRIS)])
 
 
 @pytest.mark.skipif(bool(os.environ.get("NUMBA_CACHE_DIR")), reason="NUMBA_CACHE_DIR is set: the user's choice")

@@ -79,13 +79,15 @@ BLOCK = 64
 # loop costs every pair whether taken or not (the compiler keeps the registers and loads of
 # every branch): without the Morris, Müller and continuity code it never runs, the dam break's
 # force pass takes 0.73x the time. A scene's first run compiles its own variant.
-TERM_VISC, TERM_CONTINUITY, TERM_ONE_SIDED = 3, 4, 8  # bits: the viscosity kind, then flags
+# The dimension is one of them: a 2D pair loop that carries a z component of 0 still does its
+# arithmetic (x + 0.0 and x * 0.0 cannot be folded in IEEE arithmetic) and holds its registers.
+TERM_VISC, TERM_CONTINUITY, TERM_ONE_SIDED, TERM_3D = 3, 4, 8, 16  # bits: the viscosity kind, then flags
 
 
-def force_terms(ip) -> int:
-    """The ``terms`` of a scene's integer parameters."""
+def force_terms(ip, dim: int) -> int:
+    """The ``terms`` of a scene's integer parameters and dimension."""
     return int(ip[VISC_KIND] | TERM_CONTINUITY * (ip[DENSITY] == DENSITY_CONTINUITY)
-               | TERM_ONE_SIDED * (ip[PGRAD] == PGRAD_SEED))
+               | TERM_ONE_SIDED * (ip[PGRAD] == PGRAD_SEED) | TERM_3D * (dim == 3))
 
 
 def specialised(dispatcher, terms: int, *args):
@@ -115,9 +117,9 @@ def in_parallel(terms, stage, t, dt, x, v, vb, a, drho, wall, rho, p, nbr, count
         else:
             start, stop = spans[2 + b], spans[3 + b]
         if stage == FLUID:
-            _fluid_states(start, stop, active, x, v, vb, nbr, count, wrap, fp, ip, rho, p, dist)
+            _fluid_states(start, stop, active, x, v, vb, nbr, count, wrap, fp, ip, rho, p, dist, terms)
         elif stage == WALLS:
-            _wall_states(start, stop, active, t, x, v, wall, rho, p, nbr, count, wrap, fp, ip, gravity, vb)
+            _wall_states(start, stop, active, t, x, v, wall, rho, p, nbr, count, wrap, fp, ip, gravity, vb, terms)
         elif stage == FORCES:
             out[b, 0] = _accelerations(start, stop, active, t, x, v, vb, wall, rho, p, nbr, count, wrap, fp, ip,
                                        gravity, body, lo, hi, walled, a, drho, terms, dist)
@@ -132,7 +134,7 @@ def in_parallel(terms, stage, t, dt, x, v, vb, a, drho, wall, rho, p, nbr, count
 
 
 @njit(cache=True, error_model="numpy")
-def _fluid_states(start, stop, active, x, v, vb, nbr, count, wrap, fp, ip, rho, p, dist):
+def _fluid_states(start, stop, active, x, v, vb, nbr, count, wrap, fp, ip, rho, p, dist, terms):
     """FLUID: density of fluid particles ``active[start:stop]`` by summation (Monaghan 1992):
     rho_i = sum_j m_j W_ij (self term included, wall particles counted; under continuity
     density it is integrated instead and left alone here), then its pressure (``pressure``),
@@ -140,7 +142,7 @@ def _fluid_states(start, stop, active, x, v, vb, nbr, count, wrap, fp, ip, rho, 
     particles get all three in WALLS. Under summation each pair's distance is kept in
     ``dist[q, c]`` (q the particle's place in ``active``) for FORCES, whose positions are the
     same: it spares FORCES a square root per pair (the force pass 0.88x)."""
-    dim = x.shape[1]
+    dim = 3 if terms & TERM_3D else 2
     h, m, kid = fp[H], fp[MASS], ip[K_DENS]
     w0 = kernel_w(kid, dim, 0.0, h)
     summation = ip[DENSITY] == DENSITY_SUMMATION
@@ -148,14 +150,17 @@ def _fluid_states(start, stop, active, x, v, vb, nbr, count, wrap, fp, ip, rho, 
         i = active[q]
         for k in range(dim):
             vb[i, k] = v[i, k]
-        if summation:
-            s = w0
-            for c in range(count[i]):
+        if summation:  # roots in a loop of their own, which compiles to 4 per instruction (AVX2)
+            n = count[i]  # and was the pass's bottleneck one per pair; then the sum in list order
+            for c in range(n):
                 j = np.uint32(nbr[i, c])
                 d0, d1, d2 = separation(x, i, x, j, wrap)
-                r = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-                dist[q, c] = r
-                s += kernel_w(kid, dim, r, h)  # 0 in the lists' skin
+                dist[q, c] = d0 * d0 + d1 * d1 + d2 * d2 if dim == 3 else d0 * d0 + d1 * d1
+            for c in range(n):
+                dist[q, c] = math.sqrt(dist[q, c])
+            s = w0
+            for c in range(n):
+                s += kernel_w(kid, dim, dist[q, c], h)  # 0 in the lists' skin
             rho[i] = m * s
         p[i] = pressure(rho[i], fp, ip)
 
@@ -176,12 +181,12 @@ def pressure(rho, fp, ip):
 
 
 @njit(cache=True, error_model="numpy")
-def _wall_states(start, stop, active, t, x, v, wall, rho, p, nbr, count, wrap, fp, ip, gravity, vb):
+def _wall_states(start, stop, active, t, x, v, wall, rho, p, nbr, count, wrap, fp, ip, gravity, vb, terms):
     """WALLS: Adami et al. (2012) wall particles ``active[start:stop]``: pressure p_w = (sum_f
     p_f W + g . sum_f rho_f (x_w - x_f) W) / sum_f W (their eq. 27, wall at rest), density from
     the inverse EOS, and the no-slip velocity vb_w = -(sum_f v_f W)/(sum_f W) (eqs. 22-23), the
     velocity it shows its neighbours in viscous terms."""
-    dim = x.shape[1]
+    dim = 3 if terms & TERM_3D else 2
     h, kid = fp[H], ip[K_DENS]
     rho0, c0, gamma = fp[RHO0], fp[C0], fp[GAMMA]
     gfac = gravity_factor(t, fp[RAMP]) if ip[HAS_GRAVITY] else 0.0
@@ -195,8 +200,8 @@ def _wall_states(start, stop, active, t, x, v, wall, rho, p, nbr, count, wrap, f
             if wall[j]:
                 continue
             x0, x1, x2 = separation(x, i, x, j, wrap)
-            w = kernel_w(kid, dim, math.sqrt(x0 * x0 + x1 * x1 + x2 * x2), h)
-            gx = gravity[0] * x0 + gravity[1] * x1 + (gravity[2] * x2 if dim == 3 else 0.0)
+            w = kernel_w(kid, dim, math.sqrt(x0 * x0 + x1 * x1 + x2 * x2 if dim == 3 else x0 * x0 + x1 * x1), h)
+            gx = gravity[0] * x0 + gravity[1] * x1 + gravity[2] * x2 if dim == 3 else gravity[0] * x0 + gravity[1] * x1
             sw += w
             sp += (p[j] + gfac * rho[j] * gx) * w
             v0 += v[j, 0] * w
@@ -234,7 +239,7 @@ def _accelerations(start, stop, active, t, x, v, vb, wall, rho, p, nbr, count, w
     ``continuity_rate``), as ``terms`` (``force_terms``) selects. Returns max |a|^2. Wall
     particles' rows of ``a`` and ``drho`` are never written nor read. Under summation the pair
     distances are FLUID's (``dist``), the same numbers."""
-    dim = x.shape[1]
+    dim = 3 if terms & TERM_3D else 2
     gfac = gravity_factor(t, fp[RAMP])
     h, m, c0, nu, alpha = fp[H], fp[MASS], fp[C0], fp[NU], fp[ALPHA]
     kp, kv = ip[K_PRES], ip[K_VISC]
@@ -276,7 +281,7 @@ def _accelerations(start, stop, active, t, x, v, vb, wall, rho, p, nbr, count, w
             v0 = v[i, 0] - vb[j, 0]
             v1 = v[i, 1] - vb[j, 1]
             v2 = v[i, 2] - vb[j, 2] if dim == 3 else 0.0
-            r2 = x0 * x0 + x1 * x1 + x2 * x2
+            r2 = x0 * x0 + x1 * x1 + x2 * x2 if dim == 3 else x0 * x0 + x1 * x1
             # pairs in the lists' skin (r >= h) contribute exactly zero to every term: skipping
             # them is a branch the processor mispredicts, slower than computing the zeros.
             # Coincident particles exert no directed force.
@@ -295,7 +300,7 @@ def _accelerations(start, stop, active, t, x, v, vb, wall, rho, p, nbr, count, w
             else:  # one-sided: a_i = -(1/rho_i) sum_j (m_j/rho_j) p_j grad W_ij
                 coef = -m * p[j] / (rho[j] * rho[i])
             visc = visc_kind
-            vdotx = v0 * x0 + v1 * x1 + v2 * x2
+            vdotx = v0 * x0 + v1 * x1 + v2 * x2 if dim == 3 else v0 * x0 + v1 * x1
             if free_slip and wall[j]:  # free slip (module doc)
                 if visc == VISC_ARTIFICIAL:  # approach of i along the normal of j's wall, a static wall
                     j_axis = wall[j] - 1
@@ -310,16 +315,19 @@ def _accelerations(start, stop, active, t, x, v, vb, wall, rho, p, nbr, count, w
                 mc = m * nu * (1.0 / rho[i] + 1.0 / rho[j]) * r * dw_r * r / (r2 + eps_morris)
                 a0 += mc * v0
                 a1 += mc * v1
-                a2 += mc * v2
+                if dim == 3:
+                    a2 += mc * v2
             coef *= dw_r
             a0 += coef * x0
             a1 += coef * x1
-            a2 += coef * x2
+            if dim == 3:
+                a2 += coef * x2
             if visc == VISC_SEED:  # Müller et al. 2003: nu sum_j (m_j/rho_j)(v_j - v_i) lap W_ij
                 lap = nu * m / rho[j] * kernel_lap(kv, dim, r, h)
                 a0 -= lap * v0
                 a1 -= lap * v1
-                a2 -= lap * v2
+                if dim == 3:
+                    a2 -= lap * v2
         if penalty:  # wall penalty per unit mass: k_s (r_i - phi) grad(phi), within r_i of a wall
             phi, w_axis, sign = box_container_sdf(x[i], lo, hi, walled)
             if phi < fp[RP]:
@@ -335,7 +343,7 @@ def _accelerations(start, stop, active, t, x, v, vb, wall, rho, p, nbr, count, w
         if dim == 3:
             a[i, 2] = a2
         drho[i] = dr
-        amax2 = max(amax2, a0 * a0 + a1 * a1 + a2 * a2)
+        amax2 = max(amax2, a0 * a0 + a1 * a1 + a2 * a2 if dim == 3 else a0 * a0 + a1 * a1)
     return amax2
 
 

@@ -114,7 +114,7 @@ class ReferenceSolver:
         helper = precompile.launch()
         try:
             if helper is not None:  # the passes here while the helper compiles the search
-                ph.in_parallel.compile(pass_signature(ph.force_terms(integer_parameters(scene))))
+                ph.in_parallel.compile(pass_signature(ph.force_terms(integer_parameters(scene), scene.dimension)))
             self.set_up(scene)
             precompile.wait(helper)
             self._compile()
@@ -131,7 +131,7 @@ class ReferenceSolver:
         eos, visc = p.eos, p.viscosity
         self.fp = np.zeros(ph.N_FLOAT)
         self.ip = integer_parameters(scene)
-        self.terms = ph.force_terms(self.ip)
+        self.terms = ph.force_terms(self.ip, d)
         fp = self.fp
         fp[ph.H], fp[ph.DX] = scene.support_radius, scene.spacing
         fp[ph.MASS] = rest_mass(p.kernels["density"], d, scene.spacing, scene.support_radius, eos.rho0)
