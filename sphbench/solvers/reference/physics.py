@@ -172,12 +172,22 @@ def pressure(rho, fp, ip):
     pressures clamped to 0 where the case says so."""
     rho0, c0, gamma = fp[RHO0], fp[C0], fp[GAMMA]
     if ip[EOS_KIND] == EOS_TAIT:
-        val = rho0 * c0 * c0 / gamma * ((rho / rho0) ** gamma - 1.0)
+        val = rho0 * c0 * c0 / gamma * (_power(rho / rho0, gamma) - 1.0)
     else:
         val = c0 * c0 * (rho - rho0)
     if ip[CLAMP] and val < 0.0:
         val = 0.0
     return val
+
+
+@njit(cache=True, inline="always")
+def _power(u, gamma):
+    """u ** gamma, by products for water's gamma = 7: pow cost the density pass of the resting
+    column a fifth of its time, and the products differ from it at round-off only."""
+    if gamma == 7.0:
+        u3 = u * u * u
+        return u3 * u3 * u
+    return u ** gamma
 
 
 @njit(cache=True, error_model="numpy")
