@@ -182,3 +182,15 @@ def test_lists_widened_mid_run_change_nothing():
     kept = np.empty((6, 8))
     assert ph.pair_distances(nbr, spans, kept) is kept
     assert ph.pair_distances(nbr, spans, np.empty((6, 4))).shape == (6, 8)
+
+
+def test_tait_power_by_products_is_pow_to_round_off():
+    """The Tait EOS takes rho^7 by products (the density pass's costliest call was pow): within
+    a few ulp of pow over the densities a weakly compressible run sees, pow itself for any
+    other exponent."""
+    from sphbench.solvers.reference import physics as ph
+
+    u = np.linspace(0.8, 1.2, 2001)
+    got = np.array([ph._power(x, 7.0) for x in u])
+    np.testing.assert_array_max_ulp(got, u**7, maxulp=4)
+    assert all(ph._power(x, 1.4) == x**1.4 for x in u)
