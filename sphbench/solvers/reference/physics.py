@@ -90,6 +90,12 @@ def force_terms(ip, dim: int) -> int:
                | TERM_ONE_SIDED * (ip[PGRAD] == PGRAD_SEED) | TERM_3D * (dim == 3))
 
 
+@njit(cache=True, inline="always")
+def dimension(terms):
+    """The dimension ``force_terms`` packed into ``terms``: a constant where terms is a literal."""
+    return 3 if terms & TERM_3D else 2
+
+
 def specialised(dispatcher, terms: int, *args):
     """``dispatcher``'s code for ``terms`` and the types of ``args`` (the arguments after
     it), compiled or loaded from the cache; called directly, since through the dispatcher a
@@ -142,7 +148,7 @@ def _fluid_states(start, stop, active, x, v, vb, nbr, count, wrap, fp, ip, rho, 
     particles get all three in WALLS. Under summation each pair's distance is kept in
     ``dist[q, c]`` (q the particle's place in ``active``) for FORCES, whose positions are the
     same: it spares FORCES a square root per pair (the force pass 0.88x)."""
-    dim = 3 if terms & TERM_3D else 2
+    dim = dimension(terms)
     h, m, kid = fp[H], fp[MASS], ip[K_DENS]
     w0 = kernel_w(kid, dim, 0.0, h)
     summation = ip[DENSITY] == DENSITY_SUMMATION
@@ -150,8 +156,10 @@ def _fluid_states(start, stop, active, x, v, vb, nbr, count, wrap, fp, ip, rho, 
         i = active[q]
         for k in range(dim):
             vb[i, k] = v[i, k]
-        if summation:  # roots in a loop of their own, which compiles to 4 per instruction (AVX2)
-            n = count[i]  # and was the pass's bottleneck one per pair; then the sum in list order
+        if summation:
+            # squared distances, then their roots in a loop of their own, which compiles to four
+            # per AVX2 instruction (one root per pair bound the pass), then the sum in list order
+            n = count[i]
             for c in range(n):
                 j = np.uint32(nbr[i, c])
                 d0, d1, d2 = separation(x, i, x, j, wrap)
@@ -196,7 +204,7 @@ def _wall_states(start, stop, active, t, x, v, wall, rho, p, nbr, count, wrap, f
     p_f W + g . sum_f rho_f (x_w - x_f) W) / sum_f W (their eq. 27, wall at rest), density from
     the inverse EOS, and the no-slip velocity vb_w = -(sum_f v_f W)/(sum_f W) (eqs. 22-23), the
     velocity it shows its neighbours in viscous terms."""
-    dim = 3 if terms & TERM_3D else 2
+    dim = dimension(terms)
     h, kid = fp[H], ip[K_DENS]
     rho0, c0, gamma = fp[RHO0], fp[C0], fp[GAMMA]
     gfac = gravity_factor(t, fp[RAMP]) if ip[HAS_GRAVITY] else 0.0
@@ -249,7 +257,7 @@ def _accelerations(start, stop, active, t, x, v, vb, wall, rho, p, nbr, count, w
     ``continuity_rate``), as ``terms`` (``force_terms``) selects. Returns max |a|^2. Wall
     particles' rows of ``a`` and ``drho`` are never written nor read. Under summation the pair
     distances are FLUID's (``dist``), the same numbers."""
-    dim = 3 if terms & TERM_3D else 2
+    dim = dimension(terms)
     gfac = gravity_factor(t, fp[RAMP])
     h, m, c0, nu, alpha = fp[H], fp[MASS], fp[C0], fp[NU], fp[ALPHA]
     kp, kv = ip[K_PRES], ip[K_VISC]
