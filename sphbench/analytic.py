@@ -19,18 +19,25 @@ def poiseuille_velocity(y, t: float, F: float, nu: float, L: float, rtol: float 
     """Start-up plane Poiseuille flow between plates at y = 0 and L driven from rest by a body
     force F (Morris, Fox & Zhu 1997, eq. 21):
     u = F/(2 nu) y (L - y) - sum_n 4 F L^2/(nu pi^3 (2n+1)^3) sin((2n+1) pi y/L) exp(-(2n+1)^2 pi^2 nu t/L^2),
-    summed until the next term's amplitude is below ``rtol`` of the peak v0."""
+    summed over the terms whose amplitude is at least ``rtol`` of the peak v0 (the amplitudes
+    fall with n, so those are the first ones: near t = 0 about 5000 at rtol 1e-12, summed as
+    one product per block of points rather than one pass over the points per term). At t = 0
+    the flow is at rest: zero, which the series reaches only to its truncation."""
     y = np.asarray(y, dtype=float)
+    if t <= 0.0:
+        return np.zeros_like(y)
     u = F / (2.0 * nu) * y * (L - y)
     v0 = poiseuille_peak(F, nu, L)
-    n = 0
-    while True:
-        k = 2 * n + 1
-        amp = 4.0 * F * L * L / (nu * np.pi**3 * k**3) * np.exp(-(k * np.pi) ** 2 * nu * t / (L * L))
-        if amp < rtol * v0:
-            return u
-        u = u - amp * np.sin(k * np.pi * y / L)
-        n += 1
+    # the amplitude is below 4 F L^2 / (nu pi^3 k^3), so no term beyond this k counts
+    k_max = (4.0 * F * L * L / (nu * np.pi**3 * rtol * v0)) ** (1.0 / 3.0)
+    k = np.arange(1.0, k_max + 2.0, 2.0)
+    amp = 4.0 * F * L * L / (nu * np.pi**3 * k**3) * np.exp(-(k * np.pi) ** 2 * nu * t / (L * L))
+    k, amp = k[amp >= rtol * v0], amp[amp >= rtol * v0]
+    flat, out = y.ravel(), u.ravel().copy()
+    block = max(1, 2**20 // max(k.size, 1))
+    for lo in range(0, flat.size, block):
+        out[lo:lo + block] -= np.sin(np.outer(flat[lo:lo + block], k * np.pi / L)) @ amp
+    return out.reshape(u.shape)
 
 
 def taylor_green_decay(nu: float, L: float) -> float:

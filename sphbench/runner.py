@@ -274,6 +274,7 @@ def run_case(case: Case, solver_name: str = "reference", out: Path = Path("repor
         status = f"interrupted by {signal.Signals(interrupted).name} at t = {monitor.t:.6g} s"
     finally:
         bar.close()
+        series.close()
         if hasattr(solver, "close"):  # a solver that runs a process stops it, whatever ended the run
             solver.close()
         if hasattr(solver, "keep"):  # and may keep its own logs beside the results

@@ -19,8 +19,10 @@ source) and its options (part of the parameters). Reuse matches on the key alone
 from __future__ import annotations
 
 import hashlib
+import itertools
 import os
 import re
+import secrets
 import socket
 import tempfile
 import time
@@ -72,19 +74,25 @@ def write_toml_atomic(data: dict, path: Path) -> Path:
     return write_text_atomic(tomli_w.dumps(data), path)
 
 
+# names of temporary files: unique per process (and per host, where Dask workers share a
+# folder) without a file created to reserve one
+_TEMP_PREFIX = f"{os.getpid()}.{secrets.token_hex(4)}"
+_temp_counter = itertools.count()
+
+
 @contextmanager
 def atomic_path(path: Path):
-    """A temporary file beside ``path`` to write, renamed over ``path`` when the block ends
-    without an error (and removed when it does not): a reader never sees half a file."""
+    """A temporary name beside ``path`` for the block to create and write, renamed over ``path``
+    when the block ends without an error (and removed when it does not): a reader never sees
+    half a file. The name is not created here: the writer creates the file once (a second open
+    of an existing empty file cost more than the write of a 10-across frame)."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    os.close(fd)
+    tmp = path.with_name(f".{path.name}.{_TEMP_PREFIX}.{next(_temp_counter)}.tmp")
     try:
-        yield Path(tmp)
-        os.chmod(tmp, 0o644)  # mkstemp makes 0600; results are for everyone to read
+        yield tmp
         os.replace(tmp, path)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
 
 

@@ -5,6 +5,7 @@ atomically, so ParaView opens them), and the one reader of frames written by any
 
 from __future__ import annotations
 
+import functools
 import re
 import xml.etree.ElementTree as ET
 from contextlib import contextmanager
@@ -26,8 +27,12 @@ def _pad3(a: np.ndarray) -> np.ndarray:
 
 
 class VtkSeries:
-    """Frames of one run in ``directory``; the .pvd is rewritten after every frame, so an
-    interrupted run still leaves a readable series."""
+    """Frames of one run in ``directory``, each written whole under a new name and carrying its
+    time; ``close`` writes the ``series.pvd`` that names them, once. Rewriting the collection
+    after every frame replaced an existing file each time, which ext4 flushes before the rename
+    (0.2 ms a frame, a fifth of a 10-across run's harness); the runner closes the series however
+    a run ends, interrupted included, and a process killed outright leaves frames that read as
+    a folder (``series_files``)."""
 
     def __init__(self, directory: Path):
         self.dir = Path(directory)
@@ -39,11 +44,20 @@ class VtkSeries:
         fields = {"velocity": _pad3(frame.velocities), "density": frame.density, "pressure": frame.pressure}
         _atomic(self.dir / name, lambda tmp: write_points_vtu(tmp, _pad3(frame.positions), fields, frame.time))
         self.entries.append((frame.time, name))
-        write_pvd(self.dir / "series.pvd", self.entries)
         return self.dir / name
+
+    def close(self) -> None:
+        write_pvd(self.dir / "series.pvd", self.entries)
 
 
 _VTK_VERTEX = 1
+
+
+@functools.lru_cache(maxsize=4)
+def _vertex_cells(n: int) -> tuple:
+    """One vertex cell per point, the same for every frame of a series."""
+    return (("connectivity", np.arange(n, dtype="<i8")), ("offsets", np.arange(1, n + 1, dtype="<i8")),
+            ("types", np.full(n, _VTK_VERTEX, dtype="u1")))
 
 
 def write_points_vtu(path, points: np.ndarray, fields: dict[str, np.ndarray], time: float | None = None) -> None:
@@ -54,9 +68,7 @@ def write_points_vtu(path, points: np.ndarray, fields: dict[str, np.ndarray], ti
     so a folder of frames keeps its times without the .pvd."""
     n = points.shape[0]
     arrays = [("Points", None, np.ascontiguousarray(points, "<f8"))]
-    cells = [("connectivity", np.arange(n, dtype="<i8")), ("offsets", np.arange(1, n + 1, dtype="<i8")),
-             ("types", np.full(n, _VTK_VERTEX, dtype="u1"))]
-    arrays += [("Cells", name, a) for name, a in cells]
+    arrays += [("Cells", name, a) for name, a in _vertex_cells(n)]
     arrays += [("PointData", name, np.ascontiguousarray(a, "<f8")) for name, a in fields.items()]
     xml, offset = {"Points": [], "Cells": [], "PointData": []}, 0
     for group, name, a in arrays:
@@ -72,12 +84,11 @@ def write_points_vtu(path, points: np.ndarray, fields: dict[str, np.ndarray], ti
             f'<Points>{"".join(xml["Points"])}</Points>\n<Cells>{"".join(xml["Cells"])}</Cells>\n'
             f'<PointData>{"".join(xml["PointData"])}</PointData>\n</Piece>\n</UnstructuredGrid>\n'
             '<AppendedData encoding="raw">\n_')
+    blocks = [head.encode()]
+    for _, _, a in arrays:
+        blocks += [np.uint64(a.nbytes).astype("<u8").tobytes(), a.tobytes()]
     with open(path, "wb") as f:
-        f.write(head.encode())
-        for _, _, a in arrays:
-            f.write(np.uint64(a.nbytes).astype("<u8").tobytes())
-            f.write(a.tobytes())
-        f.write(b"\n</AppendedData>\n</VTKFile>\n")
+        f.write(b"".join(blocks) + b"\n</AppendedData>\n</VTKFile>\n")
 
 
 def write_pvd(path: Path, entries) -> None:

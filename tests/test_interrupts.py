@@ -10,7 +10,7 @@ import time
 import pytest
 import xarray as xr
 
-from sphbench import cli, store
+from sphbench import cli, store, vtk
 
 LONG = ["run", "hydrostatic", "--quiet", "--set", "resolution.particles_across=10", "--set", "time.end=1000",
         "--set", "time.outputs=20000"]
@@ -44,7 +44,10 @@ def test_a_signal_ends_the_run_with_its_results_written(tmp_path, sig, code):
         assert ds["time"].size >= 3 and "pressure_rel_l2_series" in ds and int(ds.attrs["steps"]) > 0
     t = float(status.split("t = ")[1].split()[0])
     assert 0 < t < 1000
-    assert len(list((run.dir / "vtk").glob("frame_*.vtu"))) >= 3
+    frames = sorted(f.name for f in (run.dir / "vtk").glob("frame_*.vtu"))
+    assert len(frames) >= 3
+    # the collection is written as the run ends, interrupted too: it names every frame written
+    assert [f.name for _, f in vtk.series_files(run.dir / "vtk" / "series.pvd")] == frames
     assert err.strip().endswith(str(run.results)) and status in err and len(err.strip().splitlines()) == 1
 
 
@@ -58,6 +61,10 @@ def test_interrupted_and_killed_runs_are_shown_as_such(tmp_path, capsys):
     assert cli.main(["gate", "--from", str(tmp_path / "a"), "hydrostatic"]) == 2
     assert "interrupted by SIGTERM" in capsys.readouterr().out
     assert cli.main(["gate", "--from", str(tmp_path / "b"), "hydrostatic"]) == 2
+    # killed outright, the run leaves no collection, and its frames still read as a folder
+    killed, = store.runs(tmp_path / "b")
+    assert not (killed.dir / "vtk" / "series.pvd").exists()
+    assert len(vtk.series_files(killed.dir / "vtk")) >= 3
     assert "incomplete: no results.nc" in capsys.readouterr().out
     cli.main(["report", "--out", str(tmp_path / "b")])
     page = (tmp_path / "b" / "index.html").read_text()

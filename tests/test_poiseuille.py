@@ -31,6 +31,17 @@ def test_series_starts_from_rest_and_scales_with_F_nu_L():
     assert b == pytest.approx(a * 3 * 4 / 2, rel=1e-10)
 
 
+def test_series_at_early_times_is_free_acceleration_away_from_the_plates():
+    # before viscosity has diffused sqrt(nu t) from the plates the fluid accelerates freely,
+    # u = F t: at nu t / L^2 = 1e-4 the sum takes 58 terms, which cancel to the series'
+    # truncation (1e-12 of the peak v0)
+    L, nu, F, t = 1e-3, 1e-6, 1e-4, 1e-4
+    y = np.linspace(0.2 * L, 0.8 * L, 40001)  # more points than one block of the sum (2^20 / 58)
+    u = analytic.poiseuille_velocity(y, t, F, nu, L)
+    assert np.abs(u - F * t).max() < 1e-12 * analytic.poiseuille_peak(F, nu, L)
+    assert u[30000] == pytest.approx(analytic.poiseuille_velocity(y[30000:30001], t, F, nu, L)[0], rel=1e-12)
+
+
 @pytest.mark.parametrize("over", [[], ["physics.body_force=[5e-4, 0]"], ["physics.viscosity.nu=3e-6"],
                                   ["geometry.width=2e-3", "geometry.length=2e-3"]])
 def test_observer_moves_with_F_nu_L(over):

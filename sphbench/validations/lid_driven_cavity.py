@@ -113,7 +113,7 @@ def build_scene(case: Case) -> Scene:
 
 
 def sample(points: np.ndarray, positions: np.ndarray, values: np.ndarray, support: float) -> np.ndarray:
-    """``values`` (one per particle) at ``points``: the kernel-weighted least-squares fit of a
+    """``values`` (one per particle, or a row of them) at ``points``: the kernel-weighted least-squares fit of a
     linear field f(x) = a + b . (x - s) about each point s, its value a, the weights the Wendland
     C2 kernel W(|x_j - s|) on the scene's support radius R (Wendland 1995).
 
@@ -125,20 +125,24 @@ def sample(points: np.ndarray, positions: np.ndarray, values: np.ndarray, suppor
     (0.0021 L at Ghia's station 0.0234 L below the lid at 50 across, where du/dy is about 7 U/L:
     0.015 U); the linear fit is exact for a linear field wherever the neighbours are not collinear,
     and is Shepard's average where they lie symmetrically about the station. NaN where fewer than
-    three particles lie within R (no plane through them)."""
+    three particles lie within R (no plane through them). Every station and every column of
+    ``values`` at once: it runs at each of a run's observations."""
     k = kernels.get("wendland_c2", points.shape[1])
-    out = np.full(len(points), np.nan)
-    for i, s in enumerate(points):
-        sep = positions - s
-        r = np.sqrt(np.sum(sep**2, axis=1))
-        near = r < support
-        if near.sum() < 3:
-            continue
-        w = k.w(r[near], support)
-        basis = np.hstack([np.ones((int(near.sum()), 1)), sep[near]])
-        gram = basis.T @ (w[:, None] * basis)
-        out[i] = np.linalg.solve(gram, basis.T @ (w * values[near]))[0]
-    return out
+    r = np.sqrt(np.sum((positions[None, :, :] - points[:, None, :]) ** 2, axis=2))
+    station, j = np.nonzero(r < support)
+    columns = values.reshape(len(positions), -1)
+    out = np.full((len(points), columns.shape[1]), np.nan)
+    if j.size == 0:
+        return out.reshape((len(points),) + values.shape[1:])
+    w = k.w(r[station, j], support)
+    basis = np.column_stack([np.ones(j.size), positions[j] - points[station]])
+    # np.nonzero lists the pairs station by station: each station's sums are one reduceat span
+    seen, first, count = np.unique(station, return_index=True, return_counts=True)
+    gram = np.add.reduceat(np.einsum("pk,p,pl->pkl", basis, w, basis), first)
+    rhs = np.add.reduceat(np.einsum("pk,p,pm->pkm", basis, w, columns[j]), first)
+    fit = count >= 3
+    out[seen[fit]] = np.linalg.solve(gram[fit], rhs[fit])[:, 0, :]
+    return out.reshape((len(points),) + values.shape[1:])
 
 
 class Observer:
@@ -160,12 +164,14 @@ class Observer:
         self.v_conv = v_conv[f"v_{column}"][inner_v] * self.U
         self.u_points = np.stack([np.full_like(self.y_st, 0.5 * self.L), self.y_st], axis=1)
         self.v_points = np.stack([self.x_st, np.full_like(self.x_st, 0.5 * self.L)], axis=1)
+        self.points = np.concatenate([self.u_points, self.v_points])
         self.times, self.u, self.v, self.ke = [], [], [], []
 
     def observe(self, frame) -> None:
         self.times.append(frame.time)
-        self.u.append(sample(self.u_points, frame.positions, frame.velocities[:, 0], self.support))
-        self.v.append(sample(self.v_points, frame.positions, frame.velocities[:, 1], self.support))
+        both = sample(self.points, frame.positions, frame.velocities, self.support)
+        self.u.append(both[: len(self.u_points), 0])
+        self.v.append(both[len(self.u_points):, 1])
         m = frame.particle_mass(self.mass)
         self.ke.append(float(0.5 * np.sum(m * np.sum(frame.velocities**2, axis=1))))
 
