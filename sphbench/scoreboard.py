@@ -165,7 +165,7 @@ class Entry:
     refused: str = ""
     reach: dict[str, Reach] = field(default_factory=dict)  # gated metric -> time to its bound (wall s)
     reach_stepping: dict[str, Reach] = field(default_factory=dict)
-    orders: dict[str, float] = field(default_factory=dict)
+    orders: dict[str, float] = field(default_factory=dict)  # observed order of each metric bounded above
     reported: tuple = ()  # metrics whose gates are reported only
 
     @property
@@ -234,7 +234,8 @@ def entry_from_runs(case: str, label: str, runs: list[SweepRun]) -> Entry:
         values = [r.metrics.get(metric, math.nan) if r.status == "completed" else math.nan for r in runs]
         entry.reach[metric] = time_to_bound(walls, values, spec, across)
         entry.reach_stepping[metric] = time_to_bound(stepping, values, spec, across)
-        entry.orders[metric] = fit_order([r.spacing for r in runs], values)[0]
+        if bound_kind(spec) == "max":  # an error bounded above; an interval or a floor is no error to zero
+            entry.orders[metric] = fit_order([r.spacing for r in runs], values)[0]
     return entry
 
 

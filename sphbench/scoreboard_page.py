@@ -27,6 +27,14 @@ def _esc(x) -> str:
     return html.escape(str(x))
 
 
+def _threads(value) -> str:
+    """A thread count as a results file records it (an int, or NaN where a solver reports none)."""
+    try:
+        return f"{int(value)} threads"
+    except (TypeError, ValueError):
+        return "threads not recorded"
+
+
 def _versions(entries) -> dict[str, set]:
     """Solver label -> the versions and thread counts its runs recorded."""
     out: dict[str, set] = {}
@@ -36,25 +44,28 @@ def _versions(entries) -> dict[str, set]:
                 continue
             with xr.open_dataset(r.path) as ds:
                 out.setdefault(e.contender, set()).add(f"{ds.attrs.get('solver_version', '?')}, "
-                                                       f"{int(ds.attrs.get('threads', 0))} threads")
+                                                       f"{_threads(ds.attrs.get('threads'))}")
     return out
 
 
 def _plot(case: str, metric: str, spec: dict, entries) -> str:
-    fig, ax = _axes("wall time (s)", f"|{metric}|", f"{case}: {metric} against cost")
+    """The metric against wall time, one curve per solver, and the bound: |value| on log axes for
+    a one-sided bound; the signed value against log time between an interval's two bounds."""
+    kind = bound_kind(spec)
+    interval = kind == "within"
+    fig, ax = _axes("wall time (s)", metric if interval else f"|{metric}|", f"{case}: {metric} against cost")
     drawn = False
     for e in entries:
-        pts = [(r.wall_time_s, abs(r.metrics[metric])) for r in e.runs
-               if r.status == "completed" and metric in r.metrics and r.wall_time_s > 0 and r.metrics[metric] != 0]
+        pts = [(r.wall_time_s, r.metrics[metric] if interval else abs(r.metrics[metric])) for r in e.runs
+               if r.status == "completed" and math.isfinite(r.metrics.get(metric, math.nan)) and r.wall_time_s > 0
+               and (interval or r.metrics[metric] != 0)]
         if pts:
             x, y = zip(*sorted(pts))
-            ax.loglog(x, y, "-o", ms=3, label=e.contender)
+            (ax.semilogx if interval else ax.loglog)(x, y, "-o", ms=3, label=e.contender)
             drawn = True
-    kind = bound_kind(spec)
-    bounds = [spec[kind]] if kind != "within" else [abs(v) for v in spec[kind] if v]
-    for b in bounds:
-        if b > 0:
-            ax.axhline(b, color="black", lw=1.0, ls="--", label="bound" if b == bounds[0] else None)
+    bounds = list(spec[kind]) if interval else [spec[kind]] if spec[kind] > 0 else []
+    for i, b in enumerate(bounds):
+        ax.axhline(b, color="black", lw=1.0, ls="--", label=("bounds" if interval else "bound") if i == 0 else None)
     if drawn:
         ax.legend(fontsize=7)
     return _svg(fig)

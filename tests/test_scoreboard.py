@@ -11,6 +11,7 @@ import pytest
 from sphbench import case as case_mod, cli, scoreboard
 from sphbench.identity import PACKAGE
 from sphbench.scoreboard import AT_COARSEST, NOT_REACHED, REACHED, time_to_bound
+from sphbench.sweep import SweepRun
 
 TOY = str(PACKAGE.parent / "tests" / "plugins" / "toy_solver")
 CASES = PACKAGE.parent / "cases"
@@ -86,6 +87,32 @@ def test_a_scheme_that_needs_its_own_settings_carries_them(monkeypatch):
     assert scoreboard.resolutions_for("dam_break") == [15, 22, 30]  # half, three quarters, all of 30
 
 
+def _run(across, wall, stepping, value, status="completed"):
+    return SweepRun({"resolution.particles_across": across}, 1.0 / across, status, {"e": value, "d": value},
+                    wall, False, None, cost={"stepping_s": stepping})
+
+
+def test_repeated_runs_take_the_median_time_and_keep_the_spread_and_the_first_numbers():
+    first = [_run(10, 3.0, 2.0, 0.1), _run(20, 9.0, 8.0, 0.02)]
+    again = [_run(10, 1.0, 0.5, 0.1), _run(20, 7.0, 6.0, 0.02)]
+    third = [_run(10, 2.0, 1.5, 0.1), _run(20, math.nan, math.nan, math.nan, "failed: worker died")]
+    runs = scoreboard.median_runs([first, again, third])
+    assert [r.wall_time_s for r in runs] == [2.0, 8.0]  # a repetition without a time is left out
+    assert [r.cost["stepping_s"] for r in runs] == [1.5, 7.0]
+    assert [r.cost["wall_time_spread_s"] for r in runs] == [2.0, 2.0]
+    assert runs[1].metrics == first[1].metrics and runs[1].status == "completed"
+    with pytest.raises(ValueError):  # repetitions of different lengths are a bug, not a median
+        scoreboard.median_runs([first, again[:1]])
+
+
+def test_orders_are_fitted_for_errors_bounded_above_only(monkeypatch):
+    gates = {"e": {"max": 0.05}, "d": {"within": [-0.1, 0.1]}}
+    monkeypatch.setattr(scoreboard, "metric_gates", lambda _: gates)
+    monkeypatch.setattr(case_mod, "load", lambda name: {"gates": {}})
+    entry = scoreboard.entry_from_runs("c", "s", [_run(20, 4.0, 3.0, 0.025), _run(10, 1.0, 0.5, 0.1)])
+    assert entry.orders == {"e": pytest.approx(2.0)}  # an interval is no error falling to zero
+
+
 @pytest.fixture(scope="module")
 def board(tmp_path_factory):
     """Two tiny cases, short runs of the standard ones, in a folder of their own."""
@@ -142,3 +169,17 @@ def test_a_case_that_runs_no_solver_is_refused_and_left_out_by_default(tmp_path,
     assert cli.main(["scoreboard", "kernels", "--out", str(tmp_path)]) == 2
     assert "no place on a scoreboard" in capsys.readouterr().err
     assert "kernels" not in scoreboard.standard_cases() and "taylor_green" in scoreboard.standard_cases()
+
+
+def test_the_page_draws_an_interval_gate_as_signed_values_between_its_two_bounds(monkeypatch):
+    from sphbench import scoreboard_page
+
+    drawn = {}
+    monkeypatch.setattr(scoreboard_page, "_svg", lambda fig: drawn.setdefault("fig", fig) and "<svg/>")
+    entry = scoreboard.Entry("c", "s", [_run(10, 1.0, 0.5, -0.3), _run(20, 4.0, 3.0, 0.05)])
+    scoreboard_page._plot("c", "d", {"within": [-0.1, 0.2]}, [entry])
+    ax = drawn["fig"].axes[0]
+    curve, *bounds = ax.get_lines()
+    assert ax.get_yscale() == "linear" and list(curve.get_ydata()) == [-0.3, 0.05]
+    assert sorted(line.get_ydata()[0] for line in bounds) == [-0.1, 0.2]
+    assert scoreboard_page._threads(float("nan")) == "threads not recorded" and scoreboard_page._threads(2) == "2 threads"

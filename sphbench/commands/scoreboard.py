@@ -95,9 +95,17 @@ def _verdict(entry) -> str:
     return "pass" if all(gated.values()) else "fail: " + ", ".join(m for m, ok in gated.items() if not ok)
 
 
+def _spread(entry) -> str:
+    """The wall times' spread (largest less smallest) of each run over ``--repeat``."""
+    spreads = [r.cost.get("wall_time_spread_s", math.nan) for r in entry.runs]
+    return ", ".join("-" if not math.isfinite(v) else f"{v:.2g}" for v in spreads) if entry.runs else "-"
+
+
 def _table(entries, console: Console) -> None:
-    table = Table("case", "solver", "particles across", "finest run", "time to pass (wall)", "stepping",
-                  "stable", "orders", title="scoreboard: the time to pass each case's gates")
+    repeated = any("wall_time_spread_s" in r.cost for e in entries for r in e.runs)
+    columns = ["case", "solver", "particles across", "finest run", "time to pass (wall)", "stepping", "stable", "orders"]
+    table = Table(*columns, *(["wall spread (s)"] if repeated else []),
+                  title="scoreboard: the time to pass each case's gates")
     for e in entries:
         across = ", ".join(str(r.overrides.get("resolution.particles_across")) for r in e.runs)
         gated = [m for m in e.reach if m not in e.reported]
@@ -106,7 +114,8 @@ def _table(entries, console: Console) -> None:
         orders = ", ".join(f"{m} {e.orders[m]:.2g}" for m in gated if math.isfinite(e.orders.get(m, math.nan)))
         table.add_row(e.case, escape(e.contender), across, escape(_verdict(e)), e.time_to_pass.text(),
                       stepping.text() if stepping is not None and not e.refused else "-",
-                      "-" if e.refused else "yes" if e.stable else "no", orders or "-")
+                      "-" if e.refused else "yes" if e.stable else "no", orders or "-",
+                      *([_spread(e)] if repeated else []))
     console.print(table)
 
 
