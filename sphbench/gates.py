@@ -38,6 +38,13 @@ def bound_kind(spec: dict) -> str:
     return next(k for k in BOUND_KINDS if k in spec)
 
 
+def bound_text(spec: dict) -> str:
+    """A gate's bound as the verdicts print it: ``<= b``, ``>= b``, ``in [lo, hi]``."""
+    kind = bound_kind(spec)
+    b = spec[kind]
+    return f"<= {b:g}" if kind == "max" else f">= {b:g}" if kind == "min" else f"in [{b[0]:g}, {b[1]:g}]"
+
+
 # [gates] tables that hold other gates than a bound on one metric (evaluate_relative; series_gates;
 # convergence_gates)
 NOT_METRIC_GATES = ("baseline", "series", "convergence")
@@ -67,13 +74,13 @@ def evaluate(gates: dict, metrics: dict[str, float], overridden=_never) -> list[
         kind = bound_kind(spec)
         b = spec[kind]
         if kind == "max":
-            bound, margin = f"<= {b:g}", _rel(b - value, b)
+            margin = _rel(b - value, b)
         elif kind == "min":
-            bound, margin = f">= {b:g}", _rel(value - b, b)
+            margin = _rel(value - b, b)
         else:
             lo, hi = b
-            bound = f"in [{lo:g}, {hi:g}]"
             margin = min(value - lo, hi - value) / (abs(hi - lo) or 1.0)
+        bound = bound_text(spec)
         passed = math.isfinite(value) and margin >= 0
         out.append(GateResult(metric, value, bound, passed, margin if math.isfinite(margin) else -math.inf,
                               overridden(metric), bool(spec.get("reported", False))))

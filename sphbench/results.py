@@ -52,6 +52,16 @@ def machine_id() -> str:
     return os.environ.get("SPHBENCH_MACHINE") or socket.gethostname()
 
 
+def cpu_model() -> str:
+    """The processor's name as Linux reports it (``/proc/cpuinfo``), else the platform's."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            return next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")),
+                        platform.processor() or "processor unknown")
+    except OSError:
+        return platform.processor() or "processor unknown"
+
+
 def machine() -> str:
     return f"{platform.node()} ({platform.machine()}, {os.cpu_count()} cpus, {platform.python_implementation()} {platform.python_version()})"
 

@@ -81,9 +81,9 @@ def time_to_bound(costs, values, spec: dict, resolutions=None) -> Reach:
     rank = np.asarray(resolutions, float) if resolutions is not None else costs
     order = np.argsort(np.where(np.isfinite(rank), rank, np.inf), kind="stable")
     costs, values = costs[order], values[order]
-    if costs.size == 0 or not (np.isfinite(costs[-1]) and costs[-1] > 0):
+    if costs.size == 0 or not (np.isfinite(costs[-1]) and costs[-1] >= 0):
         return Reach(math.nan, NOT_REACHED)
-    keep = np.isfinite(costs) & (costs > 0)
+    keep = np.isfinite(costs) & (costs >= 0)  # 0: a solver that reports no stepping time
     c, g = costs[keep], np.array([_excess(v, spec) for v in values[keep]])
     if g[-1] > 0:
         return Reach(math.nan, NOT_REACHED)
@@ -92,7 +92,7 @@ def time_to_bound(costs, values, spec: dict, resolutions=None) -> Reach:
         return Reach(float(c[0]), AT_COARSEST)
     k = int(failing[-1])  # the last failing run; every run after it passes
     g0, g1 = g[k], g[k + 1]
-    if not math.isfinite(g0) or not math.isfinite(g1):  # no curve through a run without a value
+    if not (math.isfinite(g0) and math.isfinite(g1) and c[k] > 0):  # no curve through a run without a value
         return Reach(float(c[k + 1]), REACHED)
     x0, x1 = math.log(c[k]), math.log(c[k + 1])
     return Reach(float(math.exp(x0 + (x1 - x0) * g0 / (g0 - g1))), REACHED)
@@ -187,8 +187,30 @@ class Entry:
         return Reach(worst.cost, state)
 
     @property
+    def stepping_to_pass(self) -> Reach:
+        """As ``time_to_pass``, in stepping time (compile and start-up excluded)."""
+        gated = [r for m, r in self.reach_stepping.items() if m not in self.reported]
+        if self.refused or not gated or any(r.state == NOT_REACHED for r in gated):
+            return Reach(math.nan, NOT_REACHED if gated or self.refused else NO_GATE)
+        state = AT_COARSEST if all(r.state == AT_COARSEST for r in gated) else REACHED
+        return Reach(max(r.cost for r in gated), state)
+
+    @property
     def finest(self) -> SweepRun | None:
         return max(self.runs, key=lambda r: r.overrides.get(SPACING_KEY, 0), default=None)
+
+    @property
+    def verdict(self) -> str:
+        """The finest run's verdict: refused, its status when it did not complete, else its gates."""
+        if self.refused:
+            return f"refused: {self.refused}"
+        finest = self.finest
+        if finest is not None and finest.status != "completed":
+            return finest.status.split(":")[0]
+        gated = {m: ok for m, ok in self.verdicts().items() if m not in self.reported}
+        if not gated:
+            return NO_GATE
+        return "pass" if all(gated.values()) else "fail: " + ", ".join(m for m, ok in gated.items() if not ok)
 
     def verdicts(self) -> dict[str, bool]:
         """The metric gates of the finest run, by metric (all failing when it did not complete)."""

@@ -30,12 +30,13 @@ def _esc(x) -> str:
 def _threads(value) -> str:
     """A thread count as a results file records it (an int, or NaN where a solver reports none)."""
     try:
-        return f"{int(value)} threads"
+        n = int(value)
+        return f"{n} thread{'s' if n != 1 else ''}"
     except (TypeError, ValueError):
         return "threads not recorded"
 
 
-def _versions(entries) -> dict[str, set]:
+def versions(entries) -> dict[str, set]:
     """Solver label -> the versions and thread counts its runs recorded."""
     out: dict[str, set] = {}
     for e in entries:
@@ -121,14 +122,14 @@ def write_page(entries, out: Path) -> Path:
     """``out``/scoreboard.html for ``entries`` (``scoreboard.run_scoreboard``), written whole
     or not at all."""
     cases = list(dict.fromkeys(e.case for e in entries))
-    versions = _versions(entries)
+    solver_versions = versions(entries)
     stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     body = [f"<h1>sphbench scoreboard</h1><p class=\"meta\">sphbench {_esc(__version__)}, {_esc(stamp)}, "
             f"{_esc(machine())}</p>",
             "<p>The wall time each solver takes to pass every gated metric of each case, interpolated along "
             "its runs at three resolutions; 'not reached' when its finest run fails a gate.</p>",
             _matrix(entries, cases),
-            "<ul>" + "".join(f"<li>{_esc(s)}: {_esc('; '.join(sorted(v)))}</li>" for s, v in versions.items()) + "</ul>"]
+            "<ul>" + "".join(f"<li>{_esc(s)}: {_esc('; '.join(sorted(v)))}</li>" for s, v in solver_versions.items()) + "</ul>"]
     body += [_case_section(c, [e for e in entries if e.case == c]) for c in cases]
     page = (f"<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>sphbench scoreboard</title>"
             f"<style>{CSS}</style></head><body>{''.join(body)}</body></html>")

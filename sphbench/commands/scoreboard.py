@@ -4,6 +4,7 @@ the time each takes to pass the case's gates, in one table and one page."""
 from __future__ import annotations
 
 import math
+import shlex
 from pathlib import Path
 
 from rich.console import Console
@@ -31,6 +32,9 @@ def add_parser(sub):
     sb.add_argument("--resolutions", help="particles_across for every case, comma-separated, e.g. 10,20,40")
     sb.add_argument("--repeat", type=int, default=1, metavar="N",
                     help="run each N times (the first may be reused) and report the median time and the spread")
+    sb.add_argument("--markdown", type=Path, metavar="FILE",
+                    help="also write the tables as Markdown to FILE, with the command, date, machine and versions "
+                         "(the docs' scoreboard is made this way)")
     sb.add_argument("--out", type=Path, default=Path("reports"))
     sb.add_argument("--quiet", action="store_true")
     json_option(sb)
@@ -41,7 +45,9 @@ def add_parser(sub):
 
 def run(args, console: Console) -> int:
     from ..scoreboard import contender, run_scoreboard
+    from ..scoreboard_markdown import markdown
     from ..scoreboard_page import write_page
+    from ..store import write_text_atomic
 
     if args.repeat < 1:
         raise CaseError(f"--repeat must be at least 1, got {args.repeat}")
@@ -57,12 +63,28 @@ def run(args, console: Console) -> int:
         console.print("nothing to put on the scoreboard", markup=False, highlight=False)
         return EXIT_NOTHING
     page = write_page(entries, args.out)
+    if args.markdown:
+        write_text_atomic(markdown(entries, _command(args)), args.markdown)
     if args.json:
         print_json(console, {"page": str(page), "entries": [_entry_json(e) for e in entries]})
         return EXIT_OK
     _table(entries, console)
     console.print(f"page: {page}", markup=False, highlight=False)
     return EXIT_OK
+
+
+def _command(args) -> str:
+    """The command line that makes this scoreboard again (``--markdown`` and ``--out`` as given)."""
+    words = ["sphbench", "scoreboard", *args.cases]
+    for flag, value in (("--solvers", args.solvers), ("--resolutions", args.resolutions), ("--out", args.out),
+                        ("--markdown", args.markdown)):
+        if value is not None:
+            words += [flag, shlex.quote(str(value))]
+    for folder in args.cases_dirs:
+        words += ["--cases", shlex.quote(str(folder))]
+    if args.repeat > 1:
+        words += ["--repeat", str(args.repeat)]
+    return " ".join(words)
 
 
 def _split(text: str) -> list[str]:
@@ -81,20 +103,6 @@ def _progress(console: Console):
     return line
 
 
-def _verdict(entry) -> str:
-    """The finest run's verdict: refused, its status when it did not complete, else its gates."""
-    if entry.refused:
-        return f"refused: {entry.refused}"
-    finest = entry.finest
-    if finest is not None and finest.status != "completed":
-        return finest.status.split(":")[0]
-    verdicts = entry.verdicts()
-    gated = {m: ok for m, ok in verdicts.items() if m not in entry.reported}
-    if not gated:
-        return "no gated metric"
-    return "pass" if all(gated.values()) else "fail: " + ", ".join(m for m, ok in gated.items() if not ok)
-
-
 def _spread(entry) -> str:
     """The wall times' spread (largest less smallest) of each run over ``--repeat``."""
     spreads = [r.cost.get("wall_time_spread_s", math.nan) for r in entry.runs]
@@ -109,11 +117,9 @@ def _table(entries, console: Console) -> None:
     for e in entries:
         across = ", ".join(str(r.overrides.get("resolution.particles_across")) for r in e.runs)
         gated = [m for m in e.reach if m not in e.reported]
-        stepping = max((e.reach_stepping[m] for m in gated), key=lambda r: r.cost if math.isfinite(r.cost) else math.inf,
-                       default=None)
         orders = ", ".join(f"{m} {e.orders[m]:.2g}" for m in gated if math.isfinite(e.orders.get(m, math.nan)))
-        table.add_row(e.case, escape(e.contender), across, escape(_verdict(e)), e.time_to_pass.text(),
-                      stepping.text() if stepping is not None and not e.refused else "-",
+        table.add_row(e.case, escape(e.contender), across, escape(e.verdict), e.time_to_pass.text(),
+                      "-" if e.refused else e.stepping_to_pass.text(),
                       "-" if e.refused else "yes" if e.stable else "no", orders or "-",
                       *([_spread(e)] if repeated else []))
     console.print(table)
@@ -121,7 +127,7 @@ def _table(entries, console: Console) -> None:
 
 def _entry_json(e) -> dict:
     return {"case": e.case, "solver": e.contender, "refused": e.refused or None, "stable": e.stable,
-            "verdict": _verdict(e),
+            "verdict": e.verdict,
             "time_to_pass_s": {"cost": e.time_to_pass.cost, "state": e.time_to_pass.state},
             "time_to_bound_s": {m: {"cost": r.cost, "state": r.state, "reported": m in e.reported}
                                 for m, r in e.reach.items()},
