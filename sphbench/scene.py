@@ -186,6 +186,11 @@ class Scene:
         times = np.union1d(self.output_times, samples)
         return times, np.isin(times, self.output_times)
 
+    def frame_times(self) -> np.ndarray:
+        """The times a series must hold a frame at: t = 0, then every observation time (what a
+        run observes; ``frame_times`` in scene.json)."""
+        return np.union1d([0.0], self.observation_times()[0])
+
     @property
     def n_particles(self) -> int:
         return self.positions.shape[0]
@@ -213,6 +218,9 @@ class Scene:
             req["shifting"] = p.shifting.kind
         if p.boundary.lid_velocity is not None:
             req["moving_lid"] = True
+        gaps = np.diff(self.frame_times())
+        if gaps.size > 1 and np.ptp(gaps) > 1e-9 * max(self.end_time, 1.0):  # a program exporting at a fixed rate cannot
+            req["uneven_frame_times"] = True
         pair = (p.kernels["density"], p.kernels["pressure"])
         req["kernels"] = pair[0] if pair[0] == pair[1] else f"{pair[0]} (density) with {pair[1]} (pressure)"
         return req

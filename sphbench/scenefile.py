@@ -67,7 +67,7 @@ def scene_dict(scene: Scene, case: Origin | None = None) -> dict:
                       "walled": [bool(w) for w in scene.container.walled]},
         "end_time": scene.end_time, "cfl": scene.cfl, "force_cfl": scene.force_cfl, "viscous_cfl": scene.viscous_cfl,
         "output_times": _vec(scene.output_times), "observation_times": _vec(times),
-        "frame_times": _vec(frame_times(scene)),  # the frames a program run by sphbench must write
+        "frame_times": _vec(scene.frame_times()),  # the frames a program run by sphbench must write
     }
 
 
@@ -118,18 +118,12 @@ def frames(path: Path, scene: Scene, dt: float | None = None, renames: dict | No
 TIME_TOLERANCE = 0.01  # a frame within this fraction of the smallest gap between frame times is at that time
 
 
-def frame_times(scene: Scene) -> np.ndarray:
-    """The times a series must hold a frame at: t = 0, then every observation time (what a run
-    observes; ``frame_times`` in scene.json)."""
-    return np.union1d([0.0], scene.observation_times()[0])
-
-
 def time_tolerance(scene: Scene) -> float:
     """How far from a frame time a frame may be and still stand for it: TIME_TOLERANCE x the
     smallest gap between frame times. Rounding in a file and a frame written at the first step
     past its time fall inside it, and no frame can be taken for a neighbouring time (that would
     take half the gap)."""
-    gaps = np.diff(frame_times(scene))
+    gaps = np.diff(scene.frame_times())
     return TIME_TOLERANCE * float(gaps.min() if gaps.size else max(scene.end_time, 1.0))
 
 
@@ -137,7 +131,7 @@ def match_times(frames: list[Frame], scene: Scene) -> tuple[list[bool], np.ndarr
     """Which of ``frames`` (in time order) stand for a frame time, the frame times none stands
     for, and the tolerance (``time_tolerance``). Of several frames that close, the nearest
     stands for the time."""
-    want = frame_times(scene)
+    want = scene.frame_times()
     tol = time_tolerance(scene)
     have = np.array([f.time for f in frames])
     used = [False] * len(frames)
@@ -155,7 +149,7 @@ def missing_note(missing: np.ndarray, frames: list[Frame], scene: Scene, tol: fl
     """One line on the frame times a series lacks: how many, the first few, where it ends."""
     shown = ", ".join(f"{t:.6g}" for t in missing[:3]) + (", ..." if missing.size > 3 else "")
     last = f"the frames end at t = {frames[-1].time:.6g} s" if frames else "no frames"
-    return (f"{missing.size} of {frame_times(scene).size} frame times have no frame within {tol:.3g} s "
+    return (f"{missing.size} of {scene.frame_times().size} frame times have no frame within {tol:.3g} s "
             f"(t = {shown} s; {last}, the case ends at {scene.end_time:.6g} s)")
 
 

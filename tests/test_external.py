@@ -113,6 +113,16 @@ def test_a_case_it_cannot_model_is_refused_before_starting(tmp_path, capsys):
     assert code == 2 and "cannot run case 'poiseuille'" in err and not (tmp_path / "out" / "runs").exists()
 
 
+def test_a_program_exporting_at_a_fixed_rate_is_refused_frames_at_uneven_times(tmp_path, capsys):
+    fixed = describe(tmp_path, mode="right")
+    Path(fixed).write_text(Path(fixed).read_text() + "uneven_frame_times = false\n")
+    uneven = ["--set", "time.outputs=[0.1, 0.2, 0.5]"]  # frames at 0, 0.1, 0.2, 0.5 s
+    code, text = run(tmp_path, fixed, capsys, *uneven)
+    assert code == 2 and "uneven frame times is not supported" in text and not (tmp_path / "out" / "runs").exists()
+    code, text = run(tmp_path, fixed, capsys, "--set", "time.outputs=[0.25, 0.5]")  # evenly spaced: it runs
+    assert code == 0, text
+
+
 def test_a_broken_description_is_one_line(tmp_path, capsys):
     bad = tmp_path / "bad.toml"
     bad.write_text('command = "not a list"\n')

@@ -43,6 +43,7 @@ class Capabilities:
     body_force: bool = False
     shifting: frozenset = frozenset()
     moving_lid: bool = False
+    uneven_frame_times: bool = True  # frames at any times; a program exporting at a fixed rate declares false
 
     def missing(self, requirements: dict[str, object]) -> list[str]:
         """Sentences naming each requirement this solver cannot meet (empty: it can run)."""

@@ -25,6 +25,7 @@ Description (every key but ``command`` optional)::
     body_force = false
     shifting = []                          # ["sun2019", "adami2013"]: particle shifting a case may ask for
     moving_lid = false                     # a sliding wall above the box (lid-driven cavity)
+    uneven_frame_times = true              # false: it writes frames at a fixed rate only
 
 Placeholders: ``{scene}`` (scene.json), ``{initial}`` (initial.vtu), ``{outdir}`` (where it
 writes frames), ``{end_time}`` (s), ``{python}`` (the Python running sphbench, for drivers
@@ -78,7 +79,8 @@ def _capabilities(table: dict, path: Path) -> Capabilities:
         return Capabilities(dimension=frozenset(table.get("dimension", [2, 3])), **sets,
                             periodic=bool(table.get("periodic", False)), gravity_ramp=bool(table.get("gravity_ramp", False)),
                             body_force=bool(table.get("body_force", False)),
-                            moving_lid=bool(table.get("moving_lid", False)))
+                            moving_lid=bool(table.get("moving_lid", False)),
+                            uneven_frame_times=bool(table.get("uneven_frame_times", True)))
     except TypeError as e:
         raise SolverError(f"{path}: [capabilities]: {e}") from None
 
