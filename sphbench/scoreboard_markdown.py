@@ -70,7 +70,8 @@ def markdown(entries, command: str) -> str:
     contenders = list(dict.fromkeys(e.contender for e in entries))
     by = {(e.case, e.contender): e for e in entries}
     stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-    lines = [f"Made by `{command}` on {stamp}: {machine()}, {cpu_model()}; sphbench {__version__}.", ""]
+    lines = ["# Scoreboard", "",
+             f"Made by `{command}` on {stamp}: {machine()}, {cpu_model()}; sphbench {__version__}.", ""]
     lines += [f"- {c}: {'; '.join(sorted(v))}" for c, v in versions(entries).items()]
     lines += ["", f"Wall time to pass every gated metric (stepping time beside it); `<=` where the coarsest run "
               f"already passes ({AT_COARSEST}); otherwise the finest run's verdict.", "",

@@ -160,7 +160,8 @@ def test_a_small_scoreboard_reads_back_as_table_json_and_page(board, tmp_path, m
     text = capsys.readouterr().out
     assert "scoreboard" in text and "refused" in text and "<= " in text
     md = table.read_text()
-    assert md.startswith("Made by `sphbench scoreboard board_column board_channel --solvers") and "--markdown" in md
+    assert md.startswith("# Scoreboard\n\nMade by `sphbench scoreboard board_column board_channel --solvers")
+    assert "--markdown" in md
     matrix = [line for line in md.splitlines() if line.startswith("| `board_")]
     assert len(matrix) == 2 and all(line.count(" | ") == 2 for line in matrix)  # a row per case, a column per solver
     column_row = next(line for line in matrix if "board_column" in line)
