@@ -8,7 +8,7 @@ import importlib
 
 # the order of ``sphbench --help``
 VERBS = ("list", "run", "sweep", "scoreboard", "baseline", "gate", "stability", "check_solver", "export", "evaluate", "history",
-         "compare", "publish", "serve", "report")
+         "compare", "publish", "serve", "report", "server", "upload")
 
 
 def modules() -> list:

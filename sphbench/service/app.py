@@ -1,0 +1,204 @@
+"""The HTTP application (Starlette): the upload endpoint, the JSON read API and the
+dashboard pages.
+
+    POST /api/v1/projects/{project}/runs        one results.nc as the raw body
+        Authorization: Bearer <token of the project>
+        Content-Type: application/x-netcdf
+        X-Sphbench-Branch, X-Sphbench-Commit, X-Sphbench-Commit-Date (optional)
+      -> 201 {"status": "stored", "run_id", "run_key", "alerts": [...]}
+         200 {"status": "already stored", ...}; 400/401/413 {"error": "one line"}
+    GET /api/v1/projects
+    GET /api/v1/projects/{project}/runs?case=&solver=&branch=&page=&per_page=
+    GET /api/v1/projects/{project}/runs/{run_key}/results.nc
+    GET /api/v1/projects/{project}/alerts?page=&per_page=
+    GET /  /projects/{project}  /projects/{project}/alerts     HTML
+
+Reads are public unless the project is private; then they need a token of the project.
+The database work runs in Starlette's thread pool (SQLAlchemy's sessions are synchronous).
+"""
+
+from __future__ import annotations
+
+import re
+
+from sqlalchemy import Engine, func, select
+from sqlalchemy.orm import Session, joinedload, selectinload
+from starlette.applications import Starlette
+from starlette.concurrency import run_in_threadpool
+from starlette.requests import Request
+from starlette.responses import HTMLResponse, JSONResponse, Response
+from starlette.routing import Route
+
+from . import ingest, pages, tokens, validate
+from .model import Alert, Blob, Branch, Project, Run, Solver
+from .thresholds import Thresholds
+
+PER_PAGE, MAX_PER_PAGE = 50, 500
+BEARER = re.compile(r"Bearer\s+(\S+)", re.IGNORECASE)
+
+
+def error(status: int, message: str) -> JSONResponse:
+    return JSONResponse({"error": message}, status_code=status)
+
+
+def _secret(request: Request) -> str | None:
+    m = BEARER.fullmatch(request.headers.get("authorization", "").strip())
+    return m.group(1) if m else None
+
+
+def _paging(request: Request) -> tuple[int, int]:
+    try:
+        page = int(request.query_params.get("page", 1))
+        per_page = int(request.query_params.get("per_page", PER_PAGE))
+    except ValueError:
+        raise validate.Refused("page and per_page must be whole numbers") from None
+    if page < 1 or not 1 <= per_page <= MAX_PER_PAGE:
+        raise validate.Refused(f"page from 1, per_page from 1 to {MAX_PER_PAGE}")
+    return page, per_page
+
+
+def run_json(run: Run, project: str) -> dict:
+    return {"run_key": run.run_key, "case": run.case, "solver": run.solver.name, "solver_identity": run.solver.identity,
+            "machine": run.machine.name, "branch": run.branch.name, "commit": run.commit.hash,
+            "commit_date": run.commit.date, "parameters_digest": run.parameters_digest, "overrides": run.overrides,
+            "status": run.status, "ran": run.run_created, "stored": run.created.isoformat(timespec="seconds"),
+            "cost": {c: getattr(run, c) for c in validate.COST},
+            "metrics": {m.name: m.value for m in run.metrics},
+            "verdicts": [{"metric": v.metric, "value": v.value, "passed": v.passed, "bound": v.bound,
+                          "source": v.source, "reported": v.reported, "overridden": v.overridden} for v in run.verdicts],
+            "results": f"/api/v1/projects/{project}/runs/{run.run_key}/results.nc"}
+
+
+RUN_LOADS = (joinedload(Run.solver), joinedload(Run.machine), joinedload(Run.branch), joinedload(Run.commit),
+             selectinload(Run.metrics), selectinload(Run.verdicts))
+
+
+def create_app(engine: Engine, thresholds: Thresholds | None = None, max_bytes: int = validate.MAX_BYTES) -> Starlette:
+    thresholds = thresholds or Thresholds({})
+
+    def readable(session: Session, request: Request) -> Project | None:
+        """The project of the path, when it exists and the request may read it."""
+        name = request.path_params["project"]
+        project = tokens.project(session, name)
+        if project is None or (project.private and not tokens.check(session, name, _secret(request))):
+            return None
+        return project
+
+    def reading(view):
+        """A read endpoint: a session, the project checked, refusals as 400, an unknown (or
+        private) project as 404."""
+        def endpoint(request: Request):
+            with Session(engine) as session:
+                project = readable(session, request) if "project" in request.path_params else None
+                if "project" in request.path_params and project is None:
+                    return error(404, f"no project {request.path_params['project']!r}")
+                try:
+                    return view(session, request, project)
+                except validate.Refused as e:
+                    return error(400, str(e))
+        return endpoint
+
+    async def upload(request: Request) -> Response:
+        name = request.path_params["project"]
+        secret = _secret(request)
+
+        def authorised() -> int | None:
+            with Session(engine) as session:
+                project = tokens.project(session, name)
+                return project.id if project is not None and tokens.check(session, name, secret) else None
+
+        project_id = await run_in_threadpool(authorised)
+        if project_id is None:
+            return error(401, f"no valid token for project {name!r} (Authorization: Bearer <token>)")
+        declared = request.headers.get("content-length", "")
+        if declared.isdigit() and int(declared) > max_bytes:
+            return error(413, f"{declared} bytes: at most {max_bytes}")
+        body = bytearray()
+        async for chunk in request.stream():
+            body += chunk
+            if len(body) > max_bytes:
+                return error(413, f"more than {max_bytes} bytes")
+        h = request.headers
+        try:
+            sample = await run_in_threadpool(validate.parse, bytes(body), h.get("x-sphbench-branch", ""),
+                                             h.get("x-sphbench-commit", ""), h.get("x-sphbench-commit-date", ""))
+        except validate.Refused as e:
+            return error(400, str(e))
+        stored = await run_in_threadpool(ingest.store, engine, project_id, sample, thresholds)
+        return JSONResponse({"status": stored.status, "run_id": stored.run_id, "run_key": sample.attrs["run_key"],
+                             "case": sample.attrs["case"], "solver": sample.attrs["solver"], "alerts": stored.alerts},
+                            status_code=201 if stored.status == "stored" else 200)
+
+    def _public_projects(session: Session) -> list[tuple[str, int]]:
+        counts = (select(Project.name, func.count(Run.id)).outerjoin(Run, Run.project_id == Project.id)
+                  .where(Project.private.is_(False)).group_by(Project.name).order_by(Project.name))
+        return [(n, c) for n, c in session.execute(counts)]
+
+    def api_projects(session, request, _):
+        return JSONResponse({"projects": [{"name": n, "runs": c} for n, c in _public_projects(session)]})
+
+    def api_runs(session, request, project):
+        page, per_page = _paging(request)
+        q = select(Run).where(Run.project_id == project.id)
+        qp = request.query_params
+        if qp.get("case"):
+            q = q.where(Run.case == qp["case"])
+        if qp.get("solver"):
+            q = q.join(Solver, Run.solver_id == Solver.id).where(Solver.name == qp["solver"])
+        if qp.get("branch"):
+            q = q.join(Branch, Run.branch_id == Branch.id).where(Branch.name == qp["branch"])
+        total = session.scalar(select(func.count()).select_from(q.subquery()))
+        runs = session.scalars(q.options(*RUN_LOADS).order_by(Run.created.desc(), Run.id.desc())
+                               .offset((page - 1) * per_page).limit(per_page))
+        return JSONResponse({"page": page, "per_page": per_page, "total": total,
+                             "runs": [run_json(r, project.name) for r in runs]})
+
+    def api_results(session, request, project):
+        run = session.scalar(select(Run).where(Run.project_id == project.id,
+                                               Run.run_key == request.path_params["run_key"]))
+        if run is None:
+            return error(404, "no such run")
+        blob = session.get(Blob, run.blob_sha256)
+        return Response(blob.data, media_type="application/x-netcdf",
+                        headers={"Content-Disposition": f'attachment; filename="{run.run_key}.nc"'})
+
+    def _alerts(session, project, page, per_page):
+        q = (select(Alert).where(Alert.project_id == project.id)
+             .options(joinedload(Alert.run).joinedload(Run.branch), joinedload(Alert.run).joinedload(Run.commit))
+             .order_by(Alert.created.desc(), Alert.id.desc()))
+        total = session.scalar(select(func.count(Alert.id)).where(Alert.project_id == project.id))
+        return total, list(session.scalars(q.offset((page - 1) * per_page).limit(per_page)))
+
+    def api_alerts(session, request, project):
+        page, per_page = _paging(request)
+        total, rows = _alerts(session, project, page, per_page)
+        return JSONResponse({"page": page, "per_page": per_page, "total": total,
+                             "alerts": [{**ingest.alert_json(a), "run_key": a.run.run_key, "case": a.run.case,
+                                         "branch": a.run.branch.name, "commit": a.run.commit.hash} for a in rows]})
+
+    def page_projects(session, request, _):
+        return HTMLResponse(pages.projects(_public_projects(session)))
+
+    def page_index(session, request, project):
+        latest = (select(func.max(Run.id)).join(Solver, Run.solver_id == Solver.id)
+                  .where(Run.project_id == project.id)
+                  .group_by(Run.branch_id, Run.case, Solver.name, Run.machine_id))
+        runs = list(session.scalars(select(Run).where(Run.id.in_(latest)).options(*RUN_LOADS)))
+        n_alerts = session.scalar(select(func.count(Alert.id)).where(Alert.project_id == project.id))
+        return HTMLResponse(pages.index(project.name, runs, n_alerts))
+
+    def page_alerts(session, request, project):
+        page, per_page = _paging(request)
+        total, rows = _alerts(session, project, page, per_page)
+        return HTMLResponse(pages.alerts(project.name, rows, page, page * per_page < total))
+
+    return Starlette(routes=[
+        Route("/api/v1/projects/{project}/runs", upload, methods=["POST"]),
+        Route("/api/v1/projects", reading(api_projects)),
+        Route("/api/v1/projects/{project}/runs", reading(api_runs), methods=["GET"]),
+        Route("/api/v1/projects/{project}/runs/{run_key}/results.nc", reading(api_results)),
+        Route("/api/v1/projects/{project}/alerts", reading(api_alerts)),
+        Route("/", reading(page_projects)),
+        Route("/projects/{project}", reading(page_index)),
+        Route("/projects/{project}/alerts", reading(page_alerts)),
+    ])

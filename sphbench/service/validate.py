@@ -1,0 +1,165 @@
+"""An uploaded results.nc, checked before anything is stored: it must open as netCDF with
+the attributes ``sphbench.results.dataset`` writes, within size limits, with names of a
+safe pattern and finite metrics. ``parse`` returns a ``Sample`` or raises ``Refused``
+with one line.
+
+The bytes are written to a temporary file of a random name (no uploaded name ever reaches
+the file system) and read with xarray's netCDF4 engine; any failure to read is a refusal.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import re
+import tempfile
+import tomllib
+from dataclasses import dataclass
+
+MAX_BYTES = 64 * 2**20
+MAX_ATTR_CHARS = 256 * 1024   # a resolved case's parameters are a few kB
+MAX_METRICS = 1000
+NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+:-]{0,99}")    # case, solver, metric: no path separators
+HEX = re.compile(r"[0-9a-f]{4,64}")
+BRANCH = re.compile(r"[A-Za-z0-9][A-Za-z0-9._/+-]{0,199}")  # a git branch name (it names no file here)
+COMMIT = re.compile(r"[0-9a-f]{4,64}|unknown")
+DATE = re.compile(r"[0-9T:+.Z-]{0,40}")
+REQUIRED = ("case", "solver", "solver_version", "run_key", "parameters_digest", "status", "machine_id")
+COST = {"wall_s": "wall_time_s", "compile_s": "compile_s", "stepping_s": "stepping_s", "harness_s": "harness_s",
+        "steps": "steps", "particle_steps_per_s": "particle_steps_per_s", "threads": "threads"}
+
+
+class Refused(ValueError):
+    """The upload is not stored; the message is the one line the uploader sees."""
+
+
+@dataclass
+class GateVerdict:
+    metric: str
+    value: float | None
+    passed: bool
+    bound: str
+    source: str
+    reported: bool
+    overridden: bool
+
+    @property
+    def direction(self) -> int:
+        """+1 a larger value is worse (a ``max`` bound), -1 a smaller one (``min``), 0 both."""
+        return 1 if self.bound.startswith("<=") else -1 if self.bound.startswith(">=") else 0
+
+
+@dataclass
+class Sample:
+    """What the service keeps of one run, besides the file itself."""
+
+    sha256: str
+    data: bytes
+    attrs: dict
+    metrics: dict[str, float]
+    verdicts: list[GateVerdict]
+    cost: dict[str, float | int | None]
+    branch: str
+    commit: str
+    commit_date: str
+
+
+def _check(pattern: re.Pattern, value: str, what: str) -> str:
+    if not isinstance(value, str) or not pattern.fullmatch(value):
+        raise Refused(f"{what} {str(value)[:80]!r} is not allowed (pattern {pattern.pattern})")
+    return value
+
+
+def _open(data: bytes):
+    import xarray as xr
+
+    fd, path = tempfile.mkstemp(prefix="sphbench-upload-", suffix=".nc")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        try:
+            with xr.open_dataset(path, engine="netcdf4") as ds:
+                return ds.load()
+        except Exception as e:  # whatever the netCDF library makes of bytes that are not a results.nc
+            raise Refused(f"not a netCDF results file ({type(e).__name__})") from None
+    finally:
+        os.unlink(path)
+
+
+def _number(v) -> float | None:
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        return None
+    return x if math.isfinite(x) else None
+
+
+def _sources(parameters: str) -> dict[str, str]:
+    """Where each gate's bound comes from: its ``basis`` and ``refs`` in the resolved case."""
+    try:
+        gates = tomllib.loads(parameters).get("gates", {})
+    except tomllib.TOMLDecodeError:
+        return {}
+    out = {}
+    for metric, spec in gates.items():
+        if isinstance(spec, dict) and "basis" in spec:
+            refs = spec.get("refs", [])
+            out[metric] = str(spec["basis"]) + (f" ({', '.join(map(str, refs))})" if isinstance(refs, list) and refs else "")
+    return out
+
+
+def _verdicts(ds, sources: dict[str, str]) -> list[GateVerdict]:
+    if "gate" not in ds.coords:
+        return []
+    out = []
+    n = ds.sizes["gate"]
+    if n > MAX_METRICS:
+        raise Refused(f"{n} gates: at most {MAX_METRICS}")
+    for i in range(n):
+        metric = _check(NAME, str(ds["gate"].values[i]), "gate metric")
+        def var(name, default=0):
+            return ds[name].values[i] if name in ds else default
+        out.append(GateVerdict(metric, _number(var("gate_value", math.nan)), bool(int(var("gate_passed"))),
+                               str(var("gate_bound", ""))[:200], sources.get(metric, "")[:500],
+                               bool(int(var("gate_reported"))), bool(int(var("gate_overridden")))))
+    return out
+
+
+def parse(data: bytes, branch: str, commit: str, commit_date: str = "") -> Sample:
+    if len(data) > MAX_BYTES:
+        raise Refused(f"{len(data)} bytes: at most {MAX_BYTES}")
+    if not data:
+        raise Refused("empty body: send the bytes of one results.nc")
+    _check(BRANCH, branch, "branch")
+    _check(COMMIT, commit, "commit")
+    _check(DATE, commit_date, "commit date")
+    ds = _open(data)
+    attrs = dict(ds.attrs)
+    for key, value in attrs.items():
+        if isinstance(value, str) and len(value) > MAX_ATTR_CHARS:
+            raise Refused(f"attribute {key[:60]!r}: {len(value)} characters, at most {MAX_ATTR_CHARS}")
+    missing = [k for k in REQUIRED if not isinstance(attrs.get(k), str) or not attrs[k]]
+    if missing:
+        raise Refused(f"not a sphbench results file: no attribute {', '.join(missing)}")
+    _check(NAME, attrs["case"], "case name")
+    _check(NAME, attrs["solver"], "solver name")
+    _check(HEX, attrs["run_key"], "run key")
+    _check(HEX, attrs["parameters_digest"], "parameters digest")
+    for key in ("solver_version", "machine_id", "status"):
+        if len(attrs[key]) > 200:
+            raise Refused(f"attribute {key!r}: {len(attrs[key])} characters, at most 200")
+    from ..results import metrics as metrics_of
+
+    metrics = metrics_of(ds)
+    if len(metrics) > MAX_METRICS:
+        raise Refused(f"{len(metrics)} metrics: at most {MAX_METRICS}")
+    for name, value in metrics.items():
+        _check(NAME, name, "metric name")
+        if not math.isfinite(value):
+            raise Refused(f"metric {name} = {value}: metrics must be finite")
+    cost = {column: _number(attrs.get(attr)) for column, attr in COST.items()}
+    for column in ("steps", "threads"):
+        cost[column] = None if cost[column] is None else int(cost[column])
+    return Sample(hashlib.sha256(data).hexdigest(), data, attrs, metrics,
+                  _verdicts(ds, _sources(attrs.get("parameters", ""))), cost, branch, commit, commit_date)
