@@ -14,7 +14,7 @@ import sphbench
 # may import its own layer and those below it, never one above
 LAYERS = {
     5: ("cli", "commands", "pytest_plugin", "serve"),  # front
-    4: ("report", "history", "labels", "scoreboard_page"),  # presentation
+    4: ("report", "history", "labels", "scoreboard_page", "service"),  # presentation (service: the results server)
     3: ("runner", "executor", "ci", "series_gates", "convergence_gates", "sweep", "stability", "contract",
         "watchdog", "scoreboard"),  # orchestration
     2: ("validations",),

@@ -104,6 +104,7 @@ def run(args, console: Console) -> int:
     eng = _engine(args)
     import uvicorn
 
+    from ..runner import Interrupted
     from ..service.app import create_app
 
     console.print(f"sphbench server on http://{args.host}:{args.port}/ (database {eng.url.render_as_string()}); "
@@ -113,6 +114,8 @@ def run(args, console: Console) -> int:
     try:
         server.run()
     except SystemExit:  # uvicorn's way of saying it could not start (a port in use), already logged
+        pass
+    except (KeyboardInterrupt, Interrupted):  # uvicorn stops on the signal, then raises it again for us
         pass
     if not server.started:
         raise CaseError(f"server: could not serve on {args.host}:{args.port}")

@@ -71,7 +71,7 @@ class Branch(Base):
 
 
 class Commit(Base):
-    __tablename__ = "commit"
+    __tablename__ = "git_commit"  # COMMIT is an SQL keyword
     __table_args__ = (UniqueConstraint("project_id", "hash"),)
     id: Mapped[int] = mapped_column(primary_key=True)
     project_id: Mapped[int] = mapped_column(ForeignKey("project.id"))
@@ -100,7 +100,7 @@ class Run(Base):
     solver_id: Mapped[int] = mapped_column(ForeignKey("solver.id"))
     machine_id: Mapped[int] = mapped_column(ForeignKey("machine.id"))
     branch_id: Mapped[int] = mapped_column(ForeignKey("branch.id"))
-    commit_id: Mapped[int] = mapped_column(ForeignKey("commit.id"))
+    commit_id: Mapped[int] = mapped_column(ForeignKey("git_commit.id"))
     blob_sha256: Mapped[str] = mapped_column(ForeignKey("blob.sha256"))
     run_key: Mapped[str] = mapped_column(String(64))
     parameters_digest: Mapped[str] = mapped_column(String(64))

@@ -52,7 +52,7 @@ def upgrade() -> None:
     sa.PrimaryKeyConstraint('id'),
     sa.UniqueConstraint('project_id', 'name')
     )
-    op.create_table('commit',
+    op.create_table('git_commit',
     sa.Column('id', sa.Integer(), nullable=False),
     sa.Column('project_id', sa.Integer(), nullable=False),
     sa.Column('hash', sa.String(length=64), nullable=False),
@@ -99,7 +99,7 @@ def upgrade() -> None:
     sa.Column('threads', sa.Integer(), nullable=True),
     sa.ForeignKeyConstraint(['blob_sha256'], ['blob.sha256'], ),
     sa.ForeignKeyConstraint(['branch_id'], ['branch.id'], ),
-    sa.ForeignKeyConstraint(['commit_id'], ['commit.id'], ),
+    sa.ForeignKeyConstraint(['commit_id'], ['git_commit.id'], ),
     sa.ForeignKeyConstraint(['machine_id'], ['machine.id'], ),
     sa.ForeignKeyConstraint(['project_id'], ['project.id'], ),
     sa.ForeignKeyConstraint(['solver_id'], ['solver.id'], ),
@@ -192,7 +192,7 @@ def downgrade() -> None:
         batch_op.drop_index(batch_op.f('ix_token_project_id'))
 
     op.drop_table('token')
-    op.drop_table('commit')
+    op.drop_table('git_commit')
     op.drop_table('branch')
     op.drop_table('solver')
     op.drop_table('project')

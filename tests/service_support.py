@@ -1,0 +1,159 @@
+"""What the results-service tests share: a real uvicorn server in a background thread over a
+fresh database (SQLite in a temporary folder, or PostgreSQL 15 started in one as the
+unprivileged ``postgres`` account), a real low-resolution run, and copies of its results.nc
+rewritten as other runs (another run key, a metric made worse, a gate failing)."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import socket
+import subprocess
+import tempfile
+import threading
+import time
+import uuid
+from pathlib import Path
+
+import pytest
+import xarray as xr
+
+from sphbench import store
+
+INITDB, PG_CTL = Path("/usr/local/bin/initdb"), Path("/usr/local/bin/pg_ctl")
+QUICK = ["resolution.particles_across=10", "time.end=0.2", "time.outputs=2"]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Server:
+    """``sphbench.service.app`` on uvicorn in a thread of this process, so a test can also
+    reach into its database and patch its modules."""
+
+    def __init__(self, url: str, thresholds=None):
+        import uvicorn
+
+        from sphbench.service import schema
+        from sphbench.service.app import create_app
+
+        self.engine = schema.engine(url)
+        schema.upgrade(self.engine)
+        self.port = free_port()
+        self.url = f"http://127.0.0.1:{self.port}"
+        self.server = uvicorn.Server(uvicorn.Config(create_app(self.engine, thresholds), host="127.0.0.1",
+                                                    port=self.port, log_level="error"))
+        self.thread = threading.Thread(target=self.server.run, daemon=True)
+        self.thread.start()
+        deadline = time.monotonic() + 20
+        while not self.server.started:
+            assert time.monotonic() < deadline and self.thread.is_alive(), "uvicorn did not start"
+            time.sleep(0.02)
+
+    def token(self, project: str, private: bool | None = None) -> str:
+        from sqlalchemy.orm import Session
+
+        from sphbench.service import tokens
+
+        with Session(self.engine) as session, session.begin():
+            return tokens.create(session, project, private)
+
+    def count(self, table: str) -> int:
+        from sqlalchemy import text
+
+        with self.engine.connect() as conn:
+            return conn.execute(text(f"SELECT count(*) FROM {table}")).scalar_one()  # table names are the tests' own
+
+    def stop(self) -> None:
+        self.server.should_exit = True
+        self.thread.join(10)
+        self.engine.dispose()
+
+
+@pytest.fixture(scope="session")
+def postgres():
+    """A PostgreSQL 15 server in a temporary folder, reached through a Unix socket there; yields
+    a function giving the URL of a new empty database. PostgreSQL refuses to run as root: as
+    root, initdb and pg_ctl run as the ``postgres`` account, which owns the folder (made in
+    the system's temporary folder: pytest's own is closed to other accounts)."""
+    if not (INITDB.exists() and PG_CTL.exists()):
+        pytest.skip(f"PostgreSQL is not installed here ({INITDB} and {PG_CTL} are absent)")
+    root = Path(tempfile.mkdtemp(prefix="sphbench-pg-"))
+    as_pg = []
+    if os.geteuid() == 0:
+        shutil.chown(root, "postgres")
+        as_pg = ["runuser", "-u", "postgres", "--"]
+
+    def pg(*args):
+        done = subprocess.run([*as_pg, *map(str, args)], capture_output=True, text=True)
+        assert done.returncode == 0, f"{args[0]}: {done.stdout}{done.stderr}"
+
+    pg(INITDB, "-D", root / "data", "-A", "trust", "-U", "sphbench", "-E", "UTF8", "--no-sync")
+    pg(PG_CTL, "-D", root / "data", "-l", root / "log", "-w", "-o",
+       f"-k {root} -c listen_addresses='' -c fsync=off -c max_connections=100", "start")
+    import psycopg
+
+    def new_database() -> str:
+        name = f"t_{uuid.uuid4().hex[:12]}"
+        with psycopg.connect(host=str(root), user="sphbench", dbname="postgres", autocommit=True) as conn:
+            conn.execute(f"CREATE DATABASE {name}")  # a name made here, not input
+        return f"postgresql+psycopg://sphbench@/{name}?host={root}"
+
+    try:
+        yield new_database
+    finally:
+        subprocess.run([*as_pg, str(PG_CTL), "-D", str(root / "data"), "-w", "-m", "fast", "stop"], capture_output=True)
+        shutil.rmtree(root, ignore_errors=True)
+
+
+@pytest.fixture(params=["sqlite", "postgresql"])
+def db_url(request, tmp_path):
+    if request.param == "sqlite":
+        return f"sqlite:///{tmp_path / 'service.db'}"
+    return request.getfixturevalue("postgres")()
+
+
+@pytest.fixture
+def server(db_url):
+    s = Server(db_url)
+    yield s
+    s.stop()
+
+
+@pytest.fixture(scope="session")
+def real_run(tmp_path_factory) -> Path:
+    """The results.nc of one real run of the reference solver: the hydrostatic column at 10
+    particles across for 0.2 s (about a second once compiled)."""
+    from sphbench import case as case_mod
+    from sphbench.runner import run_case
+
+    out = tmp_path_factory.mktemp("real-run")
+    run_case(case_mod.load("hydrostatic", QUICK), "reference", out, progress=False)
+    (run,) = store.runs(out)
+    assert run.status == "completed"
+    return run.results
+
+
+def clone(source: Path, out: Path, run_key: str | None = None, scale: dict[str, float] | None = None,
+          fail_gate: str | None = None, attrs: dict | None = None) -> Path:
+    """A copy of ``source`` stored as a new run under ``out``: another run key (random unless
+    given), metrics multiplied by ``scale``, gate ``fail_gate`` marked failing, ``attrs``
+    replaced. Returns its results.nc."""
+    with xr.open_dataset(source) as ds:
+        ds = ds.load()
+    folder = (ds.attrs["case"], ds.attrs["solver"])  # the folder is the source's, whatever ``attrs`` says
+    ds.attrs["run_key"] = run_key or uuid.uuid4().hex[:20]
+    for name, factor in (scale or {}).items():
+        ds[name] = ds[name] * factor
+        ds[name].attrs["role"] = "metric"
+    if fail_gate is not None:
+        passed = ds["gate_passed"].values.copy()
+        passed[list(ds["gate"].values).index(fail_gate)] = 0
+        ds["gate_passed"] = ("gate", passed, ds["gate_passed"].attrs)
+    ds.attrs.update(attrs or {})
+    d = store.new_run(out, *folder, ds.attrs["run_key"], {})
+    ds.to_netcdf(d / store.RESULTS, engine="netcdf4")
+    return d / store.RESULTS
