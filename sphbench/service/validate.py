@@ -14,6 +14,7 @@ import math
 import os
 import re
 import tempfile
+import threading
 import tomllib
 from dataclasses import dataclass
 
@@ -28,6 +29,11 @@ DATE = re.compile(r"[0-9T:+.Z-]{0,40}")
 REQUIRED = ("case", "solver", "solver_version", "run_key", "parameters_digest", "status", "machine_id")
 COST = {"wall_s": "wall_time_s", "compile_s": "compile_s", "stepping_s": "stepping_s", "harness_s": "harness_s",
         "steps": "steps", "particle_steps_per_s": "particle_steps_per_s", "threads": "threads"}
+
+
+# the HDF5 library under netCDF4 is not thread-safe, and xarray locks only reads of data, not
+# opening a file: two uploads read at once in the server's thread pool crashed the process
+NETCDF_LOCK = threading.Lock()
 
 
 class Refused(ValueError):
@@ -79,7 +85,7 @@ def _open(data: bytes):
         with os.fdopen(fd, "wb") as f:
             f.write(data)
         try:
-            with xr.open_dataset(path, engine="netcdf4") as ds:
+            with NETCDF_LOCK, xr.open_dataset(path, engine="netcdf4") as ds:
                 return ds.load()
         except Exception as e:  # whatever the netCDF library makes of bytes that are not a results.nc
             raise Refused(f"not a netCDF results file ({type(e).__name__})") from None
