@@ -43,6 +43,7 @@ nav:
       - Stability maps: user-guide/stability.md
       - Reports, sites, serving: user-guide/reports.md
       - History and compare: user-guide/history.md
+      - The results service: user-guide/service.md
       - Dask: user-guide/dask.md
   - Solvers:
       - The solver contract: solvers.md

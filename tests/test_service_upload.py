@@ -73,6 +73,7 @@ def test_a_run_is_stored_once_and_its_file_kept_whole(server, real_run, tmp_path
     listed = get(f"{server.url}/api/v1/projects/p/runs?case=hydrostatic&solver=reference")
     assert listed["total"] == 1 and listed["runs"][0]["run_key"] == key and listed["runs"][0]["branch"] == "main"
     run = listed["runs"][0]
+    assert run["label"].startswith("hydrostatic 2D 10 across") and "time.end=0.2" in run["label"]
     assert run["cost"]["steps"] > 0 and run["cost"]["particle_steps_per_s"] > 0 and run["cost"]["threads"] >= 1
     assert {v["metric"]: v["source"] for v in run["verdicts"]}["pressure_rel_l2"].startswith("analytic")
     blob = urllib.request.urlopen(server.url + run["results"], timeout=30).read()
@@ -186,6 +187,12 @@ def test_bad_files_and_unsafe_names_are_refused_with_one_line_and_nothing_stored
     bare.to_netcdf(tmp_path / "bare.nc")
     reply = _post(server, token, (tmp_path / "bare.nc").read_bytes())
     assert reply.http_status == 400 and "no attribute run_key" in reply.detail
+    with xr.open_dataset(real_run) as ds:
+        odd = ds.load()
+    odd["max_speed"] = ("gate", [1.0] * odd.sizes["gate"], {"role": "metric"})  # a "metric" that is not a scalar
+    odd.to_netcdf(tmp_path / "odd.nc")
+    reply = _post(server, token, (tmp_path / "odd.nc").read_bytes())
+    assert reply.http_status == 400 and "not a sphbench results file (ValueError" in reply.detail, reply
     assert counts(server) == dict.fromkeys(TABLES, 0)
 
     clone(real_run, tmp_path / "cli", attrs={"case": "a/b"})  # the uploader reads it; the server refuses it

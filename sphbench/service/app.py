@@ -58,7 +58,8 @@ def _paging(request: Request) -> tuple[int, int]:
 
 
 def run_json(run: Run, project: str) -> dict:
-    return {"run_key": run.run_key, "case": run.case, "solver": run.solver.name, "solver_identity": run.solver.identity,
+    return {"run_key": run.run_key, "case": run.case, "label": run.label, "solver": run.solver.name,
+            "solver_identity": run.solver.identity,
             "machine": run.machine.name, "branch": run.branch.name, "commit": run.commit.hash,
             "commit_date": run.commit.date, "parameters_digest": run.parameters_digest, "overrides": run.overrides,
             "status": run.status, "ran": run.run_created, "stored": run.created.isoformat(timespec="seconds"),

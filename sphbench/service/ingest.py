@@ -21,7 +21,7 @@ from sqlalchemy.orm import Session
 from . import thresholds as thresholds_mod
 from .model import Alert, Blob, Branch, Commit, Machine, Metric, Project, Run, Solver, Verdict
 from .schema import WRITE
-from .validate import Sample
+from .validate import Sample, label
 
 TRIES = 8
 
@@ -72,7 +72,8 @@ def _store(session: Session, project: Project, s: Sample, thresholds) -> Stored:
         session.add(Blob(sha256=s.sha256, size=len(s.data), data=s.data))
     run = Run(project_id=project.id, case=a["case"], solver=solver, machine=machine, branch=branch, commit=commit,
               blob_sha256=s.sha256, run_key=a["run_key"], parameters_digest=a["parameters_digest"],
-              overrides=str(a.get("overrides", "")), status=a["status"], run_created=str(a.get("created", ""))[:40],
+              overrides=str(a.get("overrides", "")), label=label(a), status=a["status"],
+              run_created=str(a.get("created", ""))[:40],
               **s.cost)
     run.metrics = [Metric(name=k, value=v) for k, v in s.metrics.items()]
     run.verdicts = [Verdict(metric=v.metric, value=v.value, passed=v.passed, bound=v.bound, source=v.source,

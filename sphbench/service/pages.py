@@ -68,7 +68,7 @@ def index(project: str, latest: list[Run], alerts_count: int) -> str:
                     tds.append('<td class="none">not run</td>')
                     continue
                 css, words = verdict(r)
-                tds.append(f'<td class="{css}" title="run {escape(r.run_key)}">{escape(words)}<br>'
+                tds.append(f'<td class="{css}" title="{escape(r.label)}, run {escape(r.run_key)}">{escape(words)}<br>'
                            f"<small>{escape(r.commit.hash[:10])} {escape(r.commit.date[:10])}</small></td>")
             rows.append(f"<tr><th>{escape(case)}</th>{''.join(tds)}</tr>")
         parts.append(f"<h2>branch {escape(branch)}</h2><table><tr><th>case</th>{head}</tr>{''.join(rows)}</table>")

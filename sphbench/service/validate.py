@@ -132,7 +132,38 @@ def _verdicts(ds, sources: dict[str, str]) -> list[GateVerdict]:
     return out
 
 
+def label(attrs: dict) -> str:
+    """``hydrostatic 2D 10 across, time.end=0.2``: the case, its dimension and resolution, and
+    the stored ``--set`` overrides (read from the file alone: the server opens no case file
+    named by an upload)."""
+    try:
+        params = tomllib.loads(attrs.get("parameters") or "")
+        stored = tomllib.loads(attrs.get("overrides") or "").get("set", {})
+    except tomllib.TOMLDecodeError:
+        return attrs["case"]
+    words = [attrs["case"]]
+    if "dimension" in params:
+        words.append(f"{params['dimension']}D")
+    resolution = params.get("resolution")
+    if isinstance(resolution, dict) and "particles_across" in resolution:
+        words.append(f"{resolution['particles_across']} across")
+    shown = [f"{k}={v}" for k, v in stored.items()
+             if k.split(".")[0] != "gates" and k not in ("dimension", "resolution.particles_across")]
+    return ", ".join([" ".join(words), *shown])[:500]
+
+
 def parse(data: bytes, branch: str, commit: str, commit_date: str = "") -> Sample:
+    """The upload as a ``Sample``, or ``Refused``: a netCDF file whose variables are not of
+    the shapes and types sphbench writes is refused too, never an error of the server."""
+    try:
+        return _parse(data, branch, commit, commit_date)
+    except (ValueError, TypeError, KeyError, IndexError, AttributeError) as e:
+        if isinstance(e, Refused):
+            raise
+        raise Refused(f"not a sphbench results file ({type(e).__name__} reading its variables)") from None
+
+
+def _parse(data: bytes, branch: str, commit: str, commit_date: str) -> Sample:
     if len(data) > MAX_BYTES:
         raise Refused(f"{len(data)} bytes: at most {MAX_BYTES}")
     if not data:
