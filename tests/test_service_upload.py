@@ -180,6 +180,7 @@ def test_bad_files_and_unsafe_names_are_refused_with_one_line_and_nothing_stored
     assert reply.http_status == 400 and "max_speed = nan: metrics must be finite" in reply.detail
     good = real_run.read_bytes()
     assert _post(server, token, good, branch="-rf").http_status == 400
+    assert _post(server, token, good, branch="a/../b").http_status == 400
     assert _post(server, token, good, commit="not a commit").http_status == 400
     with xr.open_dataset(real_run) as ds:
         bare = ds.load()

@@ -12,6 +12,8 @@ from pathlib import Path
 import pytest
 import xarray as xr
 
+from service_support import real_run  # noqa: F401  (a fixture)
+
 REPO = Path(__file__).resolve().parent.parent
 VERSIONS = ("3.11", "3.12", "3.13")  # what requires-python admits and the dependencies ship wheels for
 pytestmark = pytest.mark.slow
@@ -100,6 +102,34 @@ def test_the_wheel_carries_the_shipped_program_description(installed):
     assert "splishsplash-cli" in line and "needs program 'splash'" in line and "sphbench[splishsplash]" in line
     line, = (row for row in out.stdout.splitlines() if row.split()[1:2] == ["pysph"])
     assert "unavailable" in line and "sphbench[pysph]" in line
+
+
+def test_the_plain_wheel_uploads_to_a_results_service(installed, real_run, tmp_path):
+    """Without the server extra, ``sphbench upload`` (standard-library HTTP) stores a run on a
+    service running from this checkout, ``sphbench server`` names the extra it needs, and the
+    service's migrations are in the wheel for when it is installed."""
+    from service_support import Server, clone
+
+    bin_, work, _ = installed
+    assert subprocess.run([str(bin_ / "python"), "-c", "import sqlalchemy"], capture_output=True).returncode != 0
+    shipped = subprocess.run([str(bin_ / "python"), "-c", "import pathlib, sphbench.service as s; "
+                              "m = pathlib.Path(s.__file__).parent / 'migrations'; "
+                              "print((m / 'env.py').is_file(), len(list((m / 'versions').glob('0*.py'))))"],
+                             capture_output=True, text=True)
+    assert shipped.stdout.split() == ["True", "1"], shipped.stderr
+    clone(real_run, tmp_path / "r")
+    server = Server(f"sqlite:///{tmp_path / 'service.db'}")
+    try:
+        token = server.token("p")
+        out = subprocess.run([str(bin_ / "sphbench"), "upload", str(tmp_path / "r"), "--to", server.url, "--project",
+                              "p", "--branch", "main"], capture_output=True, text=True, cwd=work,
+                             env={**os.environ, "SPHBENCH_TOKEN": token})
+        assert out.returncode == 0 and out.stdout.strip().endswith(": stored"), out.stdout + out.stderr
+        assert server.count("run") == 1
+    finally:
+        server.stop()
+    refused = sphbench(installed, "server", "token", "list")
+    assert refused.returncode == 2 and "pip install 'sphbench[server]'" in refused.stderr, refused.stderr
 
 
 def test_runs_from_a_temporary_folder(installed, tmp_path):

@@ -56,13 +56,30 @@ def _url(args) -> str:
     return f"sqlite:///{(args.data / 'sphbench.db').resolve()}"
 
 
+def _need_extra() -> None:
+    import importlib.util
+
+    missing = [m for m in ("starlette", "uvicorn", "sqlalchemy", "alembic") if importlib.util.find_spec(m) is None]
+    if missing:
+        raise CaseError(f"sphbench server needs the server extra (pip install 'sphbench[server]'): "
+                        f"{', '.join(missing)} not installed")
+
+
 def _engine(args):
+    from sqlalchemy.exc import ArgumentError, OperationalError
+
+    from ..service import schema
+
+    url = _url(args)
     try:
-        from ..service import schema
-    except ImportError as e:
-        raise CaseError(f"sphbench server needs the server extra (pip install 'sphbench[server]'): {e}") from None
-    eng = schema.engine(_url(args))
-    schema.upgrade(eng)
+        eng = schema.engine(url)
+        schema.upgrade(eng)
+    except ImportError as e:  # a database whose driver is not installed
+        raise CaseError(f"--db: {e} (pip install 'sphbench[server]')") from None
+    except ArgumentError as e:
+        raise CaseError(f"--db {url!r}: {e}") from None
+    except OperationalError as e:
+        raise CaseError(f"cannot open the database: {str(e.orig or e).splitlines()[0]}") from None
     return eng
 
 
@@ -93,6 +110,7 @@ def _tokens(args, console: Console) -> int:
 
 
 def run(args, console: Console) -> int:
+    _need_extra()
     if args.server_action == "token":
         return _tokens(args, console)
     from ..service.thresholds import ThresholdError, Thresholds

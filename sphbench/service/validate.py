@@ -169,6 +169,8 @@ def _parse(data: bytes, branch: str, commit: str, commit_date: str) -> Sample:
     if not data:
         raise Refused("empty body: send the bytes of one results.nc")
     _check(BRANCH, branch, "branch")
+    if ".." in branch or "//" in branch:  # as git check-ref-format refuses them
+        raise Refused(f"branch {branch[:80]!r} is not allowed ('..' or '//')")
     _check(COMMIT, commit, "commit")
     _check(DATE, commit_date, "commit date")
     ds = _open(data)
