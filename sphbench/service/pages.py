@@ -27,6 +27,10 @@ def _nav(project: str) -> str:
             f'<a href="/projects/{p}/alerts">alerts</a>')
 
 
+def _count(n: int, what: str) -> str:
+    return f"{n} {what}{'' if n == 1 else 's'}"
+
+
 def verdict(run: Run) -> tuple[str, str]:
     """(css class, words) of a run's verdict."""
     if run.status != "completed":
@@ -52,8 +56,8 @@ def index(project: str, latest: list[Run], alerts_count: int) -> str:
     by_branch: dict[str, list[Run]] = {}
     for run in latest:
         by_branch.setdefault(run.branch.name, []).append(run)
-    parts = [f'<p>{len(latest)} latest runs; <a href="/projects/{quote(project, safe="")}/alerts">'
-             f"{alerts_count} alerts</a>.</p>"]
+    parts = [f'<p>{_count(len(latest), "latest run")}; <a href="/projects/{quote(project, safe="")}/alerts">'
+             f"{_count(alerts_count, 'alert')}</a>.</p>"]
     for branch in sorted(by_branch):
         runs = by_branch[branch]
         columns = sorted({(r.solver.name, r.machine.name) for r in runs})

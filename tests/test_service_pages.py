@@ -1,0 +1,36 @@
+"""The service's dashboard in headless Chromium: the projects page, a project's index (the
+latest verdict per case, solver and machine on each branch, in colour and in words) and, after
+an upload that made a metric worse, the alert on the alerts page, which is linked from the
+index. Every page answers 200 and fetches nothing from elsewhere."""
+
+from service_support import Server, clone, real_run  # noqa: F401  (a fixture)
+from sphbench.service import client
+
+
+def test_the_dashboard_shows_verdicts_and_an_alert_in_chromium(real_run, tmp_path, browser):
+    server = Server(f"sqlite:///{tmp_path / 'service.db'}")
+    try:
+        token = server.token("demo")
+        for folder, scale, branch in (("a", None, "main"), ("b", {"pressure_rel_l2": 10.0}, "main"),
+                                      ("c", None, "feature")):
+            data = clone(real_run, tmp_path / folder, scale=scale).read_bytes()
+            assert client.post(server.url, "demo", token, data, branch, "abcdef12").kind == "stored"
+        browser.get(server.url + "/")
+        (link,) = browser.find_elements("css selector", "a[href='/projects/demo']")
+        link.click()
+        assert browser.title == "demo: latest verdicts"
+        headings = [h.text for h in browser.find_elements("css selector", "h2")]
+        assert headings == ["branch feature", "branch main"]
+        cells = browser.find_elements("css selector", "td.fail")
+        assert len(cells) == 2 and all(c.text.startswith("FAIL") for c in cells)
+        colour = cells[0].value_of_css_property("background-color")
+        assert colour.startswith("rgba(246, 208, 208") or colour == "rgb(246, 208, 208)", colour
+        browser.find_element("link text", "1 alert").click()
+        assert browser.title == "demo: alerts"
+        text = browser.find_element("css selector", "table").text
+        assert "accuracy alert" in text and "pressure_rel_l2" in text and "standard deviations above" in text
+        resources = browser.execute_script("return performance.getEntriesByType('resource').map(e => e.name)")
+        assert resources == []  # nothing fetched: no script, style sheet, font or image from anywhere
+        browser.save_screenshot(str(tmp_path / "alerts.png"))
+    finally:
+        server.stop()
