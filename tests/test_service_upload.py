@@ -93,6 +93,9 @@ def test_a_worse_metric_or_a_gate_turned_failing_alerts_and_exits_1(server, real
     assert code == 0 and "alert" not in out, out  # within the floor of 1 % of the mean
     code, out = upload(server, clone(real_run, tmp_path / "better", scale={"pressure_rel_l2": 0.5}).parents[4], token)
     assert code == 0 and "alert" not in out, out  # smaller is better under a max bound
+    code, out = upload(server, clone(real_run, tmp_path / "ungated", scale={"column_height_error": 10.0}).parents[4],
+                       token)
+    assert code == 0 and "alert" not in out, out  # an ungated metric is stored, never judged
     code, out = upload(server, clone(real_run, tmp_path / "worse", scale={"pressure_rel_l2": 10.0}).parents[4], token)
     assert code == 1 and "stored; alert: hydrostatic / reference" in out and "pressure_rel_l2" in out, out
 
@@ -102,7 +105,7 @@ def test_a_worse_metric_or_a_gate_turned_failing_alerts_and_exits_1(server, real
     alerts = get(f"{server.url}/api/v1/projects/p/alerts")["alerts"]
     assert {(a["kind"], a["measure"]) for a in alerts} == {("accuracy", "pressure_rel_l2"), ("gate", "max_speed_ratio")}
     z = next(a for a in alerts if a["kind"] == "accuracy")
-    assert z["value"] > 5 * z["mean"] and z["samples"] == 3 and z["limit"] == 3.0
+    assert z["value"] > 5 * z["mean"] and z["samples"] == 4 and z["limit"] == 3.0
     page = get(f"{server.url}/projects/p/alerts")
     assert "accuracy alert" in page and "gate alert" in page and "pressure_rel_l2" in page
 

@@ -4,12 +4,13 @@ from the window's mean in units of the window's standard deviation).
 
 A series is one project, branch, case, solver (by name, across code identities), machine
 and parameter set (the parameters digest: a run at another resolution is another series),
-and one measure: each scalar metric (accuracy), and the stepping time and particle-steps
-per second (speed; the thread count must match too). Its window is the last ``window``
+and one measure: each gated metric (accuracy; as ``sphbench compare`` does, an ungated metric
+is stored and shown but never judged, since no way of moving it is known to be worse), and
+the stepping time and particle-steps per second (speed; the thread count must match too). Its window is the last ``window``
 stored samples before this one. A sample alerts when it lies more than ``limit`` standard
 deviations from the window's mean on the worse side: up for a metric with a ``max`` bound
 and for the stepping time, down for a ``min`` bound and for particle-steps per second,
-either way for an ungated metric or a band. The standard deviation is floored at
+either way for a band. The standard deviation is floored at
 ``floor`` times the mean, since a deterministic solver repeats an accuracy metric to the
 last digit (a spread of zero would make any change an alert). Speed is tested only once
 the window holds ``min_samples`` (5 by default) to measure its spread. Besides, a gate
@@ -147,11 +148,13 @@ def evaluate(session: Session, run: Run, sample: Sample, thresholds: Thresholds,
     directions = {v.metric: v.direction for v in sample.verdicts}
     if run.status == "completed":
         for measure, value in sorted(sample.metrics.items()):
+            if measure not in directions:
+                continue
             rule = thresholds.rule(project, measure)
             ids = _series(run, solver_name).limit(rule.window).subquery()
             window = list(session.scalars(select(Metric.value).where(Metric.run_id.in_(select(ids.c.id)),
                                                                      Metric.name == measure)))
-            alerts.append(_z_alert(run, "accuracy", measure, value, window, directions.get(measure, 0), rule))
+            alerts.append(_z_alert(run, "accuracy", measure, value, window, directions[measure], rule))
         for measure, direction in SPEED.items():
             value = getattr(run, measure)
             if value is None:

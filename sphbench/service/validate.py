@@ -118,18 +118,21 @@ def _sources(parameters: str) -> dict[str, str]:
 def _verdicts(ds, sources: dict[str, str]) -> list[GateVerdict]:
     if "gate" not in ds.coords:
         return []
-    out = []
     n = ds.sizes["gate"]
     if n > MAX_METRICS:
         raise Refused(f"{n} gates: at most {MAX_METRICS}")
-    for i in range(n):
-        metric = _check(NAME, str(ds["gate"].values[i]), "gate metric")
-        def var(name, default=0):
-            return ds[name].values[i] if name in ds else default
-        out.append(GateVerdict(metric, _number(var("gate_value", math.nan)), bool(int(var("gate_passed"))),
-                               str(var("gate_bound", ""))[:200], sources.get(metric, "")[:500],
-                               bool(int(var("gate_reported"))), bool(int(var("gate_overridden")))))
-    return out
+    names = [_check(NAME, str(m), "gate metric") for m in ds["gate"].values]
+    if len(set(names)) < n:
+        raise Refused("a gate is judged twice in the file")
+
+    def column(name: str, default) -> list:
+        return list(ds[name].values) if name in ds else [default] * n
+
+    return [GateVerdict(metric, _number(value), bool(int(passed)), str(bound)[:200], sources.get(metric, "")[:500],
+                        bool(int(reported)), bool(int(overridden)))
+            for metric, value, passed, bound, reported, overridden in
+            zip(names, column("gate_value", math.nan), column("gate_passed", 0), column("gate_bound", ""),
+                column("gate_reported", 0), column("gate_overridden", 0), strict=True)]
 
 
 def label(attrs: dict) -> str:
