@@ -25,6 +25,7 @@ def engine(url: str) -> Engine:
             dbapi_conn.isolation_level = None  # SQLAlchemy's begin event below emits BEGIN itself
             cur = dbapi_conn.cursor()
             cur.execute("PRAGMA journal_mode=WAL")  # readers do not wait for the writer
+            cur.execute("PRAGMA synchronous=NORMAL")  # with WAL: atomic, and a killed process loses no commit
             cur.execute("PRAGMA foreign_keys=ON")
             cur.execute("PRAGMA busy_timeout=60000")
             cur.close()
