@@ -274,11 +274,12 @@ def run_case(case: Case, solver_name: str = "reference", out: Path = Path("repor
         status = f"interrupted by {signal.Signals(interrupted).name} at t = {monitor.t:.6g} s"
     finally:
         bar.close()
-        series.close()
         if hasattr(solver, "close"):  # a solver that runs a process stops it, whatever ended the run
             solver.close()
         if hasattr(solver, "keep"):  # and may keep its own logs beside the results
             solver.keep(run_dir)
+        with _signals_held():  # the collection is written whole, a second Ctrl-C waiting for it
+            series.close()
     with _signals_held():
         outcome = _finish(case, solver, ident, status, observer, frame, n, scene, wall0, run_dir)
     if interrupted is not None:

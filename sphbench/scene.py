@@ -218,12 +218,19 @@ class Scene:
             req["shifting"] = p.shifting.kind
         if p.boundary.lid_velocity is not None:
             req["moving_lid"] = True
-        gaps = np.diff(self.frame_times())
-        if gaps.size > 1 and np.ptp(gaps) > 1e-9 * max(self.end_time, 1.0):  # a program exporting at a fixed rate cannot
+        if not evenly_spaced(self.frame_times()):  # which a program exporting at a fixed rate cannot write
             req["uneven_frame_times"] = True
         pair = (p.kernels["density"], p.kernels["pressure"])
         req["kernels"] = pair[0] if pair[0] == pair[1] else f"{pair[0]} (density) with {pair[1]} (pressure)"
         return req
+
+
+def evenly_spaced(times) -> bool:
+    """Whether ``times`` are t0, t0 + dt, t0 + 2 dt, ... (to 1e-9 of the last, or of 1 s)."""
+    t = np.asarray(times, float)
+    if t.size < 3:
+        return True
+    return bool(np.max(np.abs(t - t[0] - (t[1] - t[0]) * np.arange(t.size))) <= 1e-9 * max(abs(t[-1]), 1.0))
 
 
 def gravity_factor(t: float, ramp: float) -> float:

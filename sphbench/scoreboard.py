@@ -34,6 +34,7 @@ from .gates import bound_kind, evaluate, metric_gates
 from .sweep import SPACING_KEY, SweepRun, fit_order, run_sweep, split_solvers
 
 REACHED, AT_COARSEST, NOT_REACHED = "reached", "at or below the coarsest run", "not reached"
+NOT_REPORTED = "not reported"  # a solver that reports no stepping time (0 or none)
 NO_GATE = "no gated metric"  # every gate of the case is reported only: nothing to pass
 SCHEME_OPTIONS = ("scheme", "method")  # a solver option whose choices are schemes, each a contender
 DEFAULT_TAG = "standard"
@@ -47,7 +48,7 @@ class Reach:
     state: str  # REACHED, AT_COARSEST or NOT_REACHED
 
     def text(self, unit: str = "s") -> str:
-        if self.state in (NOT_REACHED, NO_GATE):
+        if self.state in (NOT_REACHED, NO_GATE, NOT_REPORTED):
             return self.state
         return f"{'<= ' if self.state == AT_COARSEST else ''}{self.cost:.3g} {unit}"
 
@@ -81,9 +82,9 @@ def time_to_bound(costs, values, spec: dict, resolutions=None) -> Reach:
     rank = np.asarray(resolutions, float) if resolutions is not None else costs
     order = np.argsort(np.where(np.isfinite(rank), rank, np.inf), kind="stable")
     costs, values = costs[order], values[order]
-    if costs.size == 0 or not (np.isfinite(costs[-1]) and costs[-1] >= 0):
+    if costs.size == 0 or not (np.isfinite(costs[-1]) and costs[-1] > 0):
         return Reach(math.nan, NOT_REACHED)
-    keep = np.isfinite(costs) & (costs >= 0)  # 0: a solver that reports no stepping time
+    keep = np.isfinite(costs) & (costs > 0)
     c, g = costs[keep], np.array([_excess(v, spec) for v in values[keep]])
     if g[-1] > 0:
         return Reach(math.nan, NOT_REACHED)
@@ -92,7 +93,7 @@ def time_to_bound(costs, values, spec: dict, resolutions=None) -> Reach:
         return Reach(float(c[0]), AT_COARSEST)
     k = int(failing[-1])  # the last failing run; every run after it passes
     g0, g1 = g[k], g[k + 1]
-    if not (math.isfinite(g0) and math.isfinite(g1) and c[k] > 0):  # no curve through a run without a value
+    if not math.isfinite(g0) or not math.isfinite(g1):  # no curve through a run without a value
         return Reach(float(c[k + 1]), REACHED)
     x0, x1 = math.log(c[k]), math.log(c[k + 1])
     return Reach(float(math.exp(x0 + (x1 - x0) * g0 / (g0 - g1))), REACHED)
@@ -190,6 +191,8 @@ class Entry:
     def stepping_to_pass(self) -> Reach:
         """As ``time_to_pass``, in stepping time (compile and start-up excluded)."""
         gated = [r for m, r in self.reach_stepping.items() if m not in self.reported]
+        if any(r.state == NOT_REPORTED for r in gated):
+            return Reach(math.nan, NOT_REPORTED)
         if self.refused or not gated or any(r.state == NOT_REACHED for r in gated):
             return Reach(math.nan, NOT_REACHED if gated or self.refused else NO_GATE)
         state = AT_COARSEST if all(r.state == AT_COARSEST for r in gated) else REACHED
@@ -211,6 +214,23 @@ class Entry:
         if not gated:
             return NO_GATE
         return "pass" if all(gated.values()) else "fail: " + ", ".join(m for m, ok in gated.items() if not ok)
+
+    def headline(self) -> tuple[str, str]:
+        """(kind, text) of this entry's cell in a matrix of cases and solvers: "refused"; the
+        finest run's status word where it did not complete ("unstable", "failed"); "pass" with
+        the time to pass; "no gate"; or "fail" with the metrics failing at the finest run."""
+        if self.refused:
+            return "refused", "refused"
+        finest = self.finest
+        if finest is not None and finest.status != "completed":
+            word = finest.status.split(":")[0]
+            return word, word
+        t = self.time_to_pass
+        if t.state == NO_GATE:
+            return "no gate", NO_GATE
+        if t.state == NOT_REACHED:
+            return "fail", self.verdict
+        return "pass", t.text()
 
     def verdicts(self) -> dict[str, bool]:
         """The metric gates of the finest run, by metric (all failing when it did not complete)."""
@@ -250,12 +270,14 @@ def entry_from_runs(case: str, label: str, runs: list[SweepRun]) -> Entry:
     entry = Entry(case, label, runs, reported=tuple(m for m, s in gates.items() if s.get("reported")))
     walls = [r.wall_time_s for r in runs]
     stepping = [r.cost.get("stepping_s", math.nan) for r in runs]
+    timed = any(math.isfinite(t) and t > 0 for t in stepping)
     across = [r.overrides.get(SPACING_KEY, math.nan) for r in runs]
     for metric, spec in gates.items():
         # an unstable or failed run has a cost but no value: it fails the gate at that cost
         values = [r.metrics.get(metric, math.nan) if r.status == "completed" else math.nan for r in runs]
         entry.reach[metric] = time_to_bound(walls, values, spec, across)
-        entry.reach_stepping[metric] = time_to_bound(stepping, values, spec, across)
+        entry.reach_stepping[metric] = (time_to_bound(stepping, values, spec, across) if timed
+                                        else Reach(math.nan, NOT_REPORTED))
         if bound_kind(spec) == "max":  # an error bounded above; an interval or a floor is no error to zero
             entry.orders[metric] = fit_order([r.spacing for r in runs], values)[0]
     return entry

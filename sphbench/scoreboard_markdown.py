@@ -14,7 +14,7 @@ import math
 from . import __version__, case as case_mod
 from .gates import bound_text, metric_gates
 from .results import cpu_model, machine
-from .scoreboard import AT_COARSEST, NO_GATE, NOT_REACHED
+from .scoreboard import AT_COARSEST, NOT_REPORTED
 from .scoreboard_page import versions
 
 
@@ -27,22 +27,20 @@ def _row(cells) -> str:
 
 
 def _pass_cell(entry) -> str:
-    """The matrix's cell: the wall (and stepping) time to pass, else why there is none."""
-    if entry.refused:
-        return "refused"
-    finest = entry.finest
-    if finest is not None and finest.status != "completed":
-        return finest.status.split(":")[0]
-    t = entry.time_to_pass
-    if t.state == NO_GATE:
-        return f"{NO_GATE} ({finest.wall_time_s:.3g} s)" if finest is not None else NO_GATE
-    if t.state == NOT_REACHED:
-        return entry.verdict
-    return f"**{t.text()}** ({entry.stepping_to_pass.text()} stepping)"
+    """The matrix's cell (``Entry.headline``), with the stepping time beside a time to pass and
+    the finest run's wall time beside a case without a gated metric."""
+    kind, text = entry.headline()
+    if kind == "pass":
+        stepping = entry.stepping_to_pass
+        beside = f"stepping {NOT_REPORTED}" if stepping.state == NOT_REPORTED else f"{stepping.text()} stepping"
+        return f"**{text}** ({beside})"
+    if kind == "no gate" and entry.finest is not None:
+        return f"{text} ({entry.finest.wall_time_s:.3g} s)"
+    return text
 
 
-def _value(v: float) -> str:
-    return "-" if not math.isfinite(v) else f"{v:.3g}"
+def _value(v: float, unit: str = "") -> str:
+    return "-" if not math.isfinite(v) else f"{v:.3g}{unit}"
 
 
 def _case_table(case: str, entries) -> list[str]:
@@ -59,7 +57,7 @@ def _case_table(case: str, entries) -> list[str]:
         f = e.finest
         done = f is not None and f.status == "completed"
         values = [_value(f.metrics.get(m, math.nan)) if done else "-" for m in gated]
-        cost = [_value(f.wall_time_s) + " s", _value(f.cost.get("stepping_s", math.nan)) + " s"] if f else ["-", "-"]
+        cost = [_value(f.wall_time_s, " s"), _value(f.cost.get("stepping_s", math.nan), " s")] if f else ["-", "-"]
         lines.append(_row([e.contender, across, e.verdict, *values, *cost, e.time_to_pass.text()]))
     return lines + [""]
 

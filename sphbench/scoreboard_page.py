@@ -1,7 +1,7 @@
 """The scoreboard's page: one self-contained HTML file (inline CSS and SVG, no script).
 
 Per solver a row of verdicts and times to pass across the cases; per case a plot of each gated
-metric's error against wall time, one curve per solver with the gate's bound drawn, and the
+metric against wall time, one curve per solver with the gate's bound drawn, and the
 time each solver takes to reach each bound. The machine, the thread counts and the solvers'
 versions head the page.
 """
@@ -20,7 +20,6 @@ from .gates import bound_kind, metric_gates
 from .report import CSS, SCOREBOARD_PAGE
 from .report.figures import _axes, _svg
 from .results import machine
-from .scoreboard import NO_GATE
 
 
 def _esc(x) -> str:
@@ -106,14 +105,10 @@ def _matrix(entries, cases: list[str]) -> str:
             e = by.get((s, c))
             if e is None:
                 cells.append("<td>-</td>")
-            elif e.refused:
-                cells.append('<td class="meta">refused</td>')
-            elif e.finest is not None and e.finest.status != "completed":
-                cells.append(f'<td class="unstable">{_esc(e.finest.status.split(":")[0])}</td>')
-            else:
-                t = e.time_to_pass
-                css = "pass" if math.isfinite(t.cost) else "meta" if t.state == NO_GATE else "fail"
-                cells.append(f'<td class="{css}">{_esc(t.text())}</td>')
+                continue
+            kind, text = e.headline()
+            css = {"pass": "pass", "fail": "fail", "refused": "meta", "no gate": "meta"}.get(kind, "unstable")
+            cells.append(f'<td class="{css}">{_esc(text)}</td>')
         rows.append(f"<tr><td>{_esc(s)}</td>{''.join(cells)}</tr>")
     return "<table>" + head + "".join(rows) + "</table>"
 

@@ -74,9 +74,10 @@ def write_toml_atomic(data: dict, path: Path) -> Path:
     return write_text_atomic(tomli_w.dumps(data), path)
 
 
-# names of temporary files: unique per process (and per host, where Dask workers share a
-# folder) without a file created to reserve one
-_TEMP_PREFIX = f"{os.getpid()}.{secrets.token_hex(4)}"
+# names of temporary files: unique per process (the pid at naming time: a forked child shares
+# the counter) and per host (a random token: Dask workers may share a folder), without a file
+# created to reserve one
+_TEMP_TOKEN = secrets.token_hex(4)
 _temp_counter = itertools.count()
 
 
@@ -87,7 +88,7 @@ def atomic_path(path: Path):
     half a file. The name is not created here: the writer creates the file once (a second open
     of an existing empty file cost more than the write of a 10-across frame)."""
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.{_TEMP_PREFIX}.{next(_temp_counter)}.tmp")
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{_TEMP_TOKEN}.{next(_temp_counter)}.tmp")
     try:
         yield tmp
         os.replace(tmp, path)

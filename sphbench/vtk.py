@@ -87,8 +87,9 @@ def write_points_vtu(path, points: np.ndarray, fields: dict[str, np.ndarray], ti
     blocks = [head.encode()]
     for _, _, a in arrays:
         blocks += [np.uint64(a.nbytes).astype("<u8").tobytes(), a.tobytes()]
+    blocks.append(b"\n</AppendedData>\n</VTKFile>\n")
     with open(path, "wb") as f:
-        f.write(b"".join(blocks) + b"\n</AppendedData>\n</VTKFile>\n")
+        f.write(b"".join(blocks))
 
 
 def write_pvd(path: Path, entries) -> None:

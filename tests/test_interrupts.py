@@ -64,7 +64,8 @@ def test_interrupted_and_killed_runs_are_shown_as_such(tmp_path, capsys):
     # killed outright, the run leaves no collection, and its frames still read as a folder
     killed, = store.runs(tmp_path / "b")
     assert not (killed.dir / "vtk" / "series.pvd").exists()
-    assert len(vtk.series_files(killed.dir / "vtk")) >= 3
+    times = [t for t, _, _ in vtk.read_series(killed.dir / "vtk")]  # from each frame's own TimeValue
+    assert len(times) >= 3 and times[0] == 0.0 and len(set(times)) == len(times)
     assert "incomplete: no results.nc" in capsys.readouterr().out
     cli.main(["report", "--out", str(tmp_path / "b")])
     page = (tmp_path / "b" / "index.html").read_text()

@@ -97,6 +97,20 @@ def test_a_station_with_too_few_particles_reads_nan():
     assert np.isnan(ldc.sample(np.array([[0.1, 0.1]]), pos, np.ones(2), 0.06))[0]
 
 
+def test_stations_with_none_few_and_enough_neighbours_read_every_column_in_one_call():
+    pos, dx = jittered_particles()
+    lonely = np.array([[0.0, 0.0], [0.01, 0.0]])  # two particles far from the others
+    pos = np.vstack([pos[np.all(pos > 0.3, axis=1)], lonely])
+    pts = np.array([[5.0, 5.0], [0.6, 0.6], [0.005, 0.0], [0.8, 0.5]])  # none, enough, two, enough
+    fields = np.stack([1.0 + pos[:, 0], 2.0 - 3.0 * pos[:, 1]], axis=1)
+    got = ldc.sample(pts, pos, fields, 3 * dx)
+    assert got.shape == (4, 2) and np.isnan(got[[0, 2]]).all()
+    want = np.stack([1.0 + pts[:, 0], 2.0 - 3.0 * pts[:, 1]], axis=1)
+    assert np.abs(got[[1, 3]] - want[[1, 3]]).max() < 1e-12
+    assert np.array_equal(ldc.sample(pts, pos, fields[:, 1], 3 * dx), got[:, 1], equal_nan=True)  # one column alike
+    assert np.isnan(ldc.sample(pts, pos[:0], fields[:0], 3 * dx)).all()  # no particles at all
+
+
 def uniform_frames(case, speeds):
     """Metrics of frames whose fluid moves at one uniform velocity (u, v) = (c, c), c =
     speeds(t), observed at the case's outputs and samples."""

@@ -55,9 +55,12 @@ def test_the_finest_run_decides_whatever_the_costs():
     assert time_to_bound([1.0, 2.0, math.nan], [0.5, 0.05, 0.5], {"max": 0.1}, [10, 20, 40]).state == NOT_REACHED
 
 
-def test_a_solver_reporting_no_stepping_time_meets_its_bound_at_zero_cost():
-    assert time_to_bound([0.0, 0.0], [0.01, 0.02], {"max": 0.05}) == scoreboard.Reach(0.0, AT_COARSEST)
-    assert time_to_bound([0.0, 0.0], [0.1, 0.02], {"max": 0.05}) == scoreboard.Reach(0.0, REACHED)
+def test_a_zero_cost_is_no_point_on_the_curve_and_a_solver_without_stepping_times_says_so(monkeypatch):
+    assert time_to_bound([0.5, 0.0], [0.1, 0.01], {"max": 0.05}, [10, 20]).state == NOT_REACHED
+    monkeypatch.setattr(scoreboard, "metric_gates", lambda _: {"e": {"max": 0.05}})
+    monkeypatch.setattr(case_mod, "load", lambda name: {"gates": {}})
+    entry = scoreboard.entry_from_runs("c", "s", [_run(10, 1.0, 0.0, 0.1), _run(20, 2.0, 0.0, 0.01)])
+    assert entry.time_to_pass.state == REACHED and entry.stepping_to_pass.text() == "not reported"
 
 
 def test_a_run_without_a_value_fails_at_its_cost_and_the_next_passing_run_meets_the_bound():
@@ -153,7 +156,7 @@ def test_a_small_scoreboard_reads_back_as_table_json_and_page(board, tmp_path, m
     assert set(ref["time_to_bound_s"]) >= {"pressure_rel_l2", "max_speed_ratio"}
     page = (tmp_path / "scoreboard.html").read_text()
     assert page.count("<svg") >= 2 and "refused" in page and "toy_solver:ToySolver" in page
-    assert 'href="#board_channel"' in page and "threads" in page
+    assert 'href="#board_channel"' in page and " thread" in page
 
     table = tmp_path / "board.md"
     assert cli.main(argv + ["--markdown", str(table)]) == 0  # again: every run reused, the table still made
@@ -165,7 +168,7 @@ def test_a_small_scoreboard_reads_back_as_table_json_and_page(board, tmp_path, m
     matrix = [line for line in md.splitlines() if line.startswith("| `board_")]
     assert len(matrix) == 2 and all(line.count(" | ") == 2 for line in matrix)  # a row per case, a column per solver
     column_row = next(line for line in matrix if "board_column" in line)
-    assert "**<= " in column_row and "(<= 0 s stepping)" in column_row  # the toy passes at the coarser resolution
+    assert "**<= " in column_row and "(stepping not reported)" in column_row  # the toy passes at the coarser resolution
     assert "### `board_channel`" in md and "refused: " in md and "`pressure_rel_l2` <= " in md
     assert len(list(tmp_path.glob("runs/*/*/*/results.nc"))) == 6  # 2 x 2 x 2 runs, less the toy's refused channel
     site = tmp_path / "site"

@@ -55,6 +55,8 @@ def run(args, console: Console) -> int:
         resolutions = [int(v) for v in args.resolutions.split(",")] if args.resolutions else None
     except ValueError:
         raise CaseError(f"--resolutions {args.resolutions!r}: expected integers separated by commas") from None
+    if args.markdown and not args.markdown.parent.is_dir():
+        raise CaseError(f"--markdown {args.markdown}: no folder {args.markdown.parent}")
     contenders = [contender(s) for s in _split(args.solvers)] if args.solvers else None
     quiet = args.quiet or args.json
     entries = run_scoreboard(args.cases or None, contenders, resolutions, args.out, args.repeat, console,
@@ -82,6 +84,9 @@ def _command(args) -> str:
             words += [flag, shlex.quote(str(value))]
     for folder in args.cases_dirs:
         words += ["--cases", shlex.quote(str(folder))]
+    for flag, value in (("--workers", args.workers), ("--scheduler", args.scheduler), ("--threads", args.threads)):
+        if value is not None:
+            words += [flag, shlex.quote(str(value))]
     if args.repeat > 1:
         words += ["--repeat", str(args.repeat)]
     return " ".join(words)

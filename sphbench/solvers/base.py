@@ -72,6 +72,8 @@ class Capabilities:
                  if getattr(self, k)]
         if flags:
             parts.append(", ".join(flags))
+        if not self.uneven_frame_times:
+            parts.append("frames at a fixed rate only")
         return "; ".join(parts)
 
 

@@ -33,6 +33,7 @@ import meshio
 import numpy as np
 
 from ..vtk import write_pvd
+from ..scene import evenly_spaced
 from .splishsplash_scene import splash_scene
 
 POLL = 0.1  # s between looks for new frames
@@ -48,10 +49,9 @@ def frame_rate(frame_times: list[float]) -> float:
     t = np.asarray(frame_times, float)
     if len(t) < 2 or t[0] != 0.0:
         raise SceneRefused("frame_times must start at 0 and hold at least two times")
-    step = t[1]
-    if step <= 0 or np.max(np.abs(t - step * np.arange(len(t)))) > 1e-9 * max(t[-1], 1.0):
+    if t[1] <= 0 or not evenly_spaced(t):
         raise SceneRefused("frame_times are not evenly spaced: splash exports at a fixed rate only")
-    return 1.0 / step
+    return 1.0 / t[1]
 
 
 def translate(scene: dict, initial: Path, data_dir: Path) -> tuple[dict, float]:

@@ -130,7 +130,7 @@ def sample(points: np.ndarray, positions: np.ndarray, values: np.ndarray, suppor
     k = kernels.get("wendland_c2", points.shape[1])
     r = np.sqrt(np.sum((positions[None, :, :] - points[:, None, :]) ** 2, axis=2))
     station, j = np.nonzero(r < support)
-    columns = values.reshape(len(positions), -1)
+    columns = values[:, None] if values.ndim == 1 else values
     out = np.full((len(points), columns.shape[1]), np.nan)
     if j.size == 0:
         return out.reshape((len(points),) + values.shape[1:])
