@@ -22,8 +22,12 @@ def test_registered_through_our_entry_point():
     assert entry.error is None and entry.target == "sphbench.solvers.splishsplash:SplishSplashSolver"
 
 
-def test_short_3d_column_is_roughly_hydrostatic(tmp_path):
-    out = run_case(case_mod.load("hydrostatic", COLUMN), "splishsplash", tmp_path, progress=False)
+@pytest.mark.parametrize("method", ["dfsph", "iisph"])
+def test_short_3d_column_is_roughly_hydrostatic(tmp_path, method):
+    """Each method's pressure in Pa (IISPH stores it over rho0, DFSPH as p / rho^2 scaled by
+    its warm start): a unit off would read a relative error near 1."""
+    column = [c for c in COLUMN if not c.startswith("solver.")] + [f"solver.method={method}"]
+    out = run_case(case_mod.load("hydrostatic", column), "splishsplash", tmp_path, progress=False)
     m = out.evaluation.metrics
     assert out.completed and out.cost["n_particles"] == 10 * 10 * 8  # the scene's own lattice
     assert m["pressure_rel_l2"] < 0.3, m            # loose: 10 particles over the column, 1 s
@@ -46,7 +50,7 @@ def test_refuses_periodic_body_force_case(tmp_path):
 
 def test_unknown_method_is_refused():
     from sphbench.solvers.splishsplash import SplishSplashSolver
-    with pytest.raises(SolverError, match="option 'method': expected one of 'wcsph', 'dfsph'"):
+    with pytest.raises(SolverError, match="option 'method': expected one of 'wcsph', 'iisph', 'dfsph'"):
         SplishSplashSolver({"method": "sph"})
 
 

@@ -5,8 +5,8 @@ entry point as a third party would.
 The scene mapping (walls, fluid block, EOS, viscosity, time step) is ``splishsplash_scene``'s,
 shared with the ``splishsplash-cli`` program driver. Here in addition: the gravity ramp is
 set each step, and pressure comes back in Pa (DFSPH stores p / rho^2 with the warm-start
-factor: p = value rho^2 / (rho0 dt^2)).
-Options (``[solver]``): ``method`` = "wcsph" | "dfsph", ``viscosity``.
+factor: p = value rho^2 / (rho0 dt^2); IISPH p / rho0).
+Options (``[solver]``): ``method`` = "wcsph" | "iisph" | "dfsph", ``viscosity``.
 """
 
 from __future__ import annotations
@@ -55,7 +55,8 @@ class SplishSplashSolver:
         viscosity=frozenset({"artificial", "mueller2003", "morris"}), pressure_gradient=frozenset({"symmetric"}),
         periodic=False, gravity_ramp=True, body_force=False)
     options = {
-        "method": Option(str, "wcsph", "WCSPH (explicit, weakly compressible) or DFSPH (divergence-free)",
+        "method": Option(str, "wcsph", "WCSPH (explicit, weakly compressible), IISPH (implicit incompressible) or DFSPH "
+                         "(divergence-free)",
                          choices=tuple(METHODS)),
         "viscosity": Option(float, None, "Standard viscosity nu, m^2/s (default: the scene's nu, or alpha's "
                                          "shear equivalent)", minimum=0.0),
@@ -141,9 +142,11 @@ class SplishSplashSolver:
         order = np.argsort(field("id").astype(np.int64).ravel(), kind="stable")  # Z-sort may reorder storage
         rho = field("density").ravel()[order]
         names = {self.fm.getField(i).name for i in range(self.fm.numberOfFields())}
-        if "pressure" in names:
+        if self.method == "iisph":  # its pressure over rho0: a 3D column at rest reads 0.955e-3 rho0 g (H - y)
+            p = field("pressure").ravel()[order] * self.scene.physics.eos.rho0
+        elif "pressure" in names:
             p = field("pressure").ravel()[order]
-        else:  # DFSPH: p / rho^2 with the warm-start factor (peers/splishsplash.md)
+        else:  # DFSPH: p / rho^2 with the warm-start factor (module doc)
             dt = self.tm.getTimeStepSize()
             p = field("p / rho^2").ravel()[order] * rho**2 / (self.scene.physics.eos.rho0 * dt * dt)
         return Frame(float(self.tm.getTime()), field("position")[order], field("velocity")[order], rho, p)

@@ -15,15 +15,16 @@ Mapping (measured choices; where they differ from common practice, the numbers s
 - fluid: one block that reproduces the scene's lattice particle for particle (radius dx/2;
   a block placed 2.15 radii from the walls leaves ~20 % less fluid than the scene:
   3249 against 4000 particles, the column then 19 % lower);
-- EOS: WCSPH's Tait form with stiffness rho0 c0^2 / gamma and exponent gamma; DFSPH is
-  divergence-free and ignores c0;
+- EOS: WCSPH's Tait form with stiffness rho0 c0^2 / gamma and exponent gamma; IISPH (Ihmsen
+  et al. 2014, IEEE TVCG 20:426) and DFSPH (Bender & Koschier 2017, IEEE TVCG 23:1193) are
+  incompressible solvers and ignore c0;
 - viscosity: its "Standard" (explicit) viscosity with the scene's nu, or for artificial
   viscosity its shear equivalent nu = alpha c0 h_s / (2 (d + 2)) (Monaghan 2005, Rep. Prog.
   Phys. 68:1703, sec. 5.4; h_s the smoothing length, half the support radius, as in alpha);
   a fixed 0.01 m^2/s is 8x the 3D dam break's equivalent and explicit-unstable at DFSPH's
   steps (that dam break expanded to 0.66 rho0);
 - time step: WCSPH a fixed acoustic step cfl h_s / c0 (its own CFL ignores the sound speed);
-  DFSPH its CFL (factor 0.5); both at most the explicit viscous limit viscous_cfl h_s^2 / nu
+  IISPH and DFSPH their CFL (factor 0.5); both at most the explicit viscous limit viscous_cfl h_s^2 / nu
   (Morris et al. 1997 eq. 12).
 """
 
@@ -33,7 +34,8 @@ from pathlib import Path
 
 import numpy as np
 
-METHODS = {"wcsph": 0, "dfsph": 4}
+# SPlisHSPlasH's SimulationMethods; not PBF (2), whose constraint multipliers are no pressure
+METHODS = {"wcsph": 0, "iisph": 3, "dfsph": 4}
 WALL_GAP = 1.2  # boundary-particle surface this many radii outside the wall (module doc)
 DFSPH_MAX_DT = 0.005  # s, SPlisHSPlasH's own default cflMaxTimeStepSize
 
