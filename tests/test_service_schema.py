@@ -31,9 +31,51 @@ def test_the_migrations_build_the_schema_the_model_describes(db_url):
     assert schema.current(eng) is None
     schema.upgrade(eng)
     schema.upgrade(eng)  # at every start: a second time changes nothing
-    assert schema.current(eng) == "0001"
+    assert schema.current(eng) == "0002"
     with eng.connect() as conn:
         assert compare_metadata(MigrationContext.configure(conn), Base.metadata) == []
+    eng.dispose()
+
+
+def _row(conn, table: str, **values) -> None:
+    from sqlalchemy import text
+
+    names = ", ".join(f'"{k}"' for k in values)  # the test's own column names; the values are bound
+    conn.execute(text(f"INSERT INTO {table} ({names}) VALUES ({', '.join(':' + k for k in values)})"), values)
+
+
+def test_a_database_at_0001_upgrades_keeping_its_runs_and_then_takes_reruns_of_a_run_key(db_url):
+    from sqlalchemy import text
+    from sqlalchemy.exc import IntegrityError
+
+    eng = schema.engine(db_url)
+    schema.upgrade(eng, "0001")
+    when = "2026-12-25 00:00:00+00:00"
+    run = dict(project_id=1, case="hydrostatic", solver_id=1, machine_id=1, branch_id=1, commit_id=1,
+               blob_sha256="a" * 64, run_key="abcd1234", parameters_digest="ef01", overrides="", label="hydrostatic",
+               status="completed", run_created="", created=when)
+    with eng.begin() as conn:
+        _row(conn, "project", id=1, name="p", private=False)
+        _row(conn, "solver", id=1, name="reference", version="1", identity="1")
+        _row(conn, "machine", id=1, name="m", description="")
+        _row(conn, "branch", id=1, project_id=1, name="main")
+        _row(conn, "git_commit", id=1, project_id=1, hash="abcdef12", date="")
+        for sha in ("a" * 64, "b" * 64):
+            _row(conn, "blob", sha256=sha, size=3, data=b"abc")
+        _row(conn, "run", id=1, **run)
+        _row(conn, "metric", run_id=1, name="pressure_rel_l2", value=0.02)
+    with pytest.raises(IntegrityError), eng.begin() as conn:  # 0001: one run per run key
+        _row(conn, "run", **{**run, "blob_sha256": "b" * 64})
+    schema.upgrade(eng)
+    assert schema.current(eng) == "0002"
+    with eng.begin() as conn:
+        assert conn.execute(text("SELECT id, run_key, blob_sha256 FROM run")).all() == [(1, "abcd1234", "a" * 64)]
+        assert conn.execute(text("SELECT value FROM metric WHERE run_id = 1")).scalar_one() == 0.02
+        _row(conn, "run", **{**run, "blob_sha256": "b" * 64})  # a rerun of the same inputs: another sample
+    with pytest.raises(IntegrityError), eng.begin() as conn:  # the same file twice: refused
+        _row(conn, "run", **{**run, "run_key": "ffff0000"})
+    with eng.connect() as conn:
+        assert conn.execute(text("SELECT count(*) FROM run")).scalar_one() == 2
     eng.dispose()
 
 

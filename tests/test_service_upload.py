@@ -1,5 +1,6 @@
 """The results service end to end: a real run uploaded with ``sphbench upload`` to a real
-uvicorn server over SQLite and over PostgreSQL; stored once by run key; a worse metric, a
+uvicorn server over SQLite and over PostgreSQL; the same file stored once, a rerun of the same
+run key stored as another sample of its series; a worse metric, a
 gate turned failing and a slower run alert (exit 1) and show in the API and on the alerts
 page; bad tokens, bad files and unsafe names are refused (exit 2, HTTP 400) with nothing
 stored; a failure mid-upload leaves no row."""
@@ -73,6 +74,7 @@ def test_a_run_is_stored_once_and_its_file_kept_whole(server, real_run, tmp_path
     listed = get(f"{server.url}/api/v1/projects/p/runs?case=hydrostatic&solver=reference")
     assert listed["total"] == 1 and listed["runs"][0]["run_key"] == key and listed["runs"][0]["branch"] == "main"
     run = listed["runs"][0]
+    assert run["sha256"] == hashlib.sha256(sent.read_bytes()).hexdigest() and get(server.url + run["url"]) == run
     assert run["label"].startswith("hydrostatic 2D 10 across") and "time.end=0.2" in run["label"]
     assert run["cost"]["steps"] > 0 and run["cost"]["particle_steps_per_s"] > 0 and run["cost"]["threads"] >= 1
     assert {v["metric"]: v["source"] for v in run["verdicts"]}["pressure_rel_l2"].startswith("analytic")
@@ -84,6 +86,22 @@ def test_a_run_is_stored_once_and_its_file_kept_whole(server, real_run, tmp_path
     assert "branch main" in page and "hydrostatic" in page and f"FAIL {len(failed)} of {n_gates}" in page
     assert 'class="fail"' in page and "http" not in page.split("<body>")[1]  # nothing fetched from elsewhere
     print(f"first upload of a {real_run.stat().st_size} B results.nc: {first_s * 1000:.0f} ms")
+
+
+def test_a_rerun_of_a_run_key_is_another_sample_of_its_series(server, real_run, tmp_path):
+    token = server.token("p")
+    key = "0123abcd" * 2
+    wall = float(xr.open_dataset(real_run).attrs["wall_time_s"])
+    for k in range(3):  # the same inputs run again: other wall times, a later commit
+        path = clone(real_run, tmp_path / f"r{k}", run_key=key, attrs={"wall_time_s": wall * (1 + k / 10)})
+        assert _post(server, token, path.read_bytes(), commit=f"abcdef1{k}").kind == "stored"
+    assert _post(server, token, path.read_bytes(), commit="abcdef12").kind == "already stored"  # the same file
+    worse = clone(real_run, tmp_path / "worse", run_key=key, scale={"pressure_rel_l2": 10.0})
+    reply = _post(server, token, worse.read_bytes(), commit="abcdef19")
+    assert reply.kind == "stored" and [(a["measure"], a["samples"]) for a in reply.alerts] == [("pressure_rel_l2", 3)]
+    runs = get(f"{server.url}/api/v1/projects/p/runs")["runs"]
+    assert len(runs) == 4 and {r["run_key"] for r in runs} == {key} and len({r["sha256"] for r in runs}) == 4
+    assert server.count("git_commit") == 4
 
 
 def test_a_worse_metric_or_a_gate_turned_failing_alerts_and_exits_1(server, real_run, tmp_path):

@@ -18,7 +18,7 @@ def add_parser(sub):
     up = sub.add_parser("upload", help="send the runs of a results folder to a results service (sphbench server)",
                         description="Upload each completed run under RESULTS_DIR (its results.nc) to the service at "
                                     f"--to, with the write token in ${TOKEN_ENV}. One line per run: stored, already "
-                                    "stored (same run key), refused: why, and any alert the run raised. Exit status: "
+                                    "stored (the same file), refused: why, and any alert the run raised. Exit status: "
                                     "0 all stored, 1 an alert fired, 2 refused (bad token, bad file, server "
                                     "unreachable), 3 no run in the folder.")
     up.add_argument("results_dir", type=Path, metavar="RESULTS_DIR")

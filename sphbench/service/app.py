@@ -9,7 +9,7 @@ dashboard pages.
          200 {"status": "already stored", ...}; 400/401/413 {"error": "one line"}
     GET /api/v1/projects
     GET /api/v1/projects/{project}/runs?case=&solver=&branch=&page=&per_page=
-    GET /api/v1/projects/{project}/runs/{run_key}/results.nc
+    GET /api/v1/projects/{project}/runs/{run_id}   /runs/{run_id}/results.nc
     GET /api/v1/projects/{project}/alerts?page=&per_page=
     GET /  /projects/{project}  /projects/{project}/alerts     HTML
 
@@ -20,6 +20,7 @@ The database work runs in Starlette's thread pool (SQLAlchemy's sessions are syn
 from __future__ import annotations
 
 import re
+from urllib.parse import quote
 
 from sqlalchemy import Engine, func, select
 from sqlalchemy.orm import Session, joinedload, selectinload
@@ -58,7 +59,7 @@ def _paging(request: Request) -> tuple[int, int]:
 
 
 def run_json(run: Run, project: str) -> dict:
-    return {"run_key": run.run_key, "case": run.case, "label": run.label, "solver": run.solver.name,
+    return {"id": run.id, "run_key": run.run_key, "sha256": run.blob_sha256, "case": run.case, "label": run.label, "solver": run.solver.name,
             "solver_identity": run.solver.identity,
             "machine": run.machine.name, "branch": run.branch.name, "commit": run.commit.hash,
             "commit_date": run.commit.date, "parameters_digest": run.parameters_digest, "overrides": run.overrides,
@@ -67,7 +68,8 @@ def run_json(run: Run, project: str) -> dict:
             "metrics": {m.name: m.value for m in run.metrics},
             "verdicts": [{"metric": v.metric, "value": v.value, "passed": v.passed, "bound": v.bound,
                           "source": v.source, "reported": v.reported, "overridden": v.overridden} for v in run.verdicts],
-            "results": f"/api/v1/projects/{project}/runs/{run.run_key}/results.nc"}
+            "url": f"/api/v1/projects/{quote(project, safe='')}/runs/{run.id}",
+            "results": f"/api/v1/projects/{quote(project, safe='')}/runs/{run.id}/results.nc"}
 
 
 RUN_LOADS = (joinedload(Run.solver), joinedload(Run.machine), joinedload(Run.branch), joinedload(Run.commit),
@@ -154,9 +156,16 @@ def create_app(engine: Engine, thresholds: Thresholds | None = None, max_bytes: 
         return JSONResponse({"page": page, "per_page": per_page, "total": total,
                              "runs": [run_json(r, project.name) for r in runs]})
 
+    def _run(session, request, project) -> Run | None:
+        return session.scalar(select(Run).where(Run.project_id == project.id, Run.id == request.path_params["run_id"])
+                              .options(*RUN_LOADS))
+
+    def api_run(session, request, project):
+        run = _run(session, request, project)
+        return error(404, "no such run") if run is None else JSONResponse(run_json(run, project.name))
+
     def api_results(session, request, project):
-        run = session.scalar(select(Run).where(Run.project_id == project.id,
-                                               Run.run_key == request.path_params["run_key"]))
+        run = _run(session, request, project)
         if run is None:
             return error(404, "no such run")
         blob = session.get(Blob, run.blob_sha256)
@@ -197,7 +206,8 @@ def create_app(engine: Engine, thresholds: Thresholds | None = None, max_bytes: 
         Route("/api/v1/projects/{project}/runs", upload, methods=["POST"]),
         Route("/api/v1/projects", reading(api_projects)),
         Route("/api/v1/projects/{project}/runs", reading(api_runs), methods=["GET"]),
-        Route("/api/v1/projects/{project}/runs/{run_key}/results.nc", reading(api_results)),
+        Route("/api/v1/projects/{project}/runs/{run_id:int}", reading(api_run)),
+        Route("/api/v1/projects/{project}/runs/{run_id:int}/results.nc", reading(api_results)),
         Route("/api/v1/projects/{project}/alerts", reading(api_alerts)),
         Route("/", reading(page_projects)),
         Route("/projects/{project}", reading(page_index)),

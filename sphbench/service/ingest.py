@@ -2,9 +2,10 @@
 the run with its metrics, verdicts and cost, and the alerts it raises, all in one
 transaction, so a failure anywhere (or a server killed mid-upload) leaves nothing of it.
 
-Idempotent by run key: a run key already stored in the project stores nothing and answers
-``already stored`` with the alerts the run raised when it was stored (a retried CI job
-fails again). Two uploads racing to create the same row (a solver, a branch, or the run
+Idempotent by file: a results.nc whose bytes (SHA-256) are already stored in the project
+stores nothing and answers ``already stored`` with the alerts the run raised when it was
+stored (a retried CI job fails again). A rerun under the same run key is another file (its
+times, machine or date differ) and is stored as one more sample of its series. Two uploads racing to create the same row (a solver, a branch, or the run
 itself) make one of them fail on a unique constraint; that one is rolled back whole and
 tried again, and then finds what the other created.
 """
@@ -52,7 +53,7 @@ def _one(session: Session, model, **key):
 
 def _store(session: Session, project: Project, s: Sample, thresholds) -> Stored:
     a = s.attrs
-    existing = session.scalar(select(Run.id).where(Run.project_id == project.id, Run.run_key == a["run_key"]))
+    existing = session.scalar(select(Run.id).where(Run.project_id == project.id, Run.blob_sha256 == s.sha256))
     if existing is not None:
         alerts = session.scalars(select(Alert).where(Alert.run_id == existing).order_by(Alert.id))
         return Stored("already stored", existing, [alert_json(x) for x in alerts])

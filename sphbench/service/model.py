@@ -2,10 +2,12 @@
 and changed by the Alembic revisions in ``migrations/versions`` (``schema.upgrade``); these
 classes must describe the schema that the newest revision leaves.
 
-A run is one uploaded ``results.nc``: unique per project by its run key (the digest of what
-decides its numbers, ``sphbench.store.run_key``), so uploading the same run twice stores it
-once. Its file is kept whole, content-addressed by SHA-256 in ``blob``, so a report can be
-rebuilt from the server alone.
+A run is one uploaded ``results.nc``, unique per project by the SHA-256 of the file's bytes:
+the same file uploaded twice stores once. Its run key (the digest of what decides its numbers,
+``sphbench.store.run_key``) names the computation, not one execution of it: a rerun of the same
+inputs on a later commit or another machine is another file, so another run, one more sample of
+its series. The file is kept whole, content-addressed in ``blob``, so a report can be rebuilt
+from the server alone.
 """
 
 from __future__ import annotations
@@ -92,8 +94,9 @@ class Blob(Base):
 class Run(Base):
     __tablename__ = "run"
     # a series (thresholds): the runs of one project, branch, case, machine and parameters
-    __table_args__ = (UniqueConstraint("project_id", "run_key"),
-                      Index("ix_run_series", "project_id", "branch_id", "case", "machine_id", "parameters_digest"))
+    __table_args__ = (UniqueConstraint("project_id", "blob_sha256", name="uq_run_project_blob"),
+                      Index("ix_run_series", "project_id", "branch_id", "case", "machine_id", "parameters_digest"),
+                      Index("ix_run_run_key", "project_id", "run_key"))
     id: Mapped[int] = mapped_column(primary_key=True)
     project_id: Mapped[int] = mapped_column(ForeignKey("project.id"), index=True)
     case: Mapped[str] = mapped_column(String(100), index=True)

@@ -47,13 +47,23 @@ def alembic_config(connection):
     return cfg
 
 
-def upgrade(eng: Engine) -> None:
+def upgrade(eng: Engine, revision: str = "head") -> None:
     """Bring the database to the newest revision (creates the schema in an empty one)."""
     from alembic import command
 
     with eng.connect() as conn:
-        command.upgrade(alembic_config(conn), "head")
+        sqlite = eng.dialect.name == "sqlite"
+        if sqlite:  # a batch migration copies a table and drops the old one, which rows of others
+            # reference: SQLite checks that unless told not to, and only outside a transaction
+            conn.connection.dbapi_connection.execute("PRAGMA foreign_keys=OFF")
+        command.upgrade(alembic_config(conn), revision)
         conn.commit()
+        if sqlite:
+            dbapi = conn.connection.dbapi_connection
+            dangling = dbapi.execute("PRAGMA foreign_key_check").fetchall()
+            dbapi.execute("PRAGMA foreign_keys=ON")
+            if dangling:
+                raise RuntimeError(f"the migration left rows whose references are gone: {dangling[:3]}")
 
 
 def current(eng: Engine) -> str | None:
