@@ -106,9 +106,8 @@ def create_app(engine: Engine, thresholds: Thresholds | None = None, max_bytes: 
         secret = _secret(request)
 
         def authorised() -> int | None:
-            with Session(engine) as session:
-                project = tokens.project(session, name)
-                return project.id if project is not None and tokens.check(session, name, secret) else None
+            with engine.connect() as conn:
+                return tokens.writable(conn, name, secret)
 
         project_id = await run_in_threadpool(authorised)
         if project_id is None:
@@ -122,12 +121,16 @@ def create_app(engine: Engine, thresholds: Thresholds | None = None, max_bytes: 
             if len(body) > max_bytes:
                 return error(413, f"more than {max_bytes} bytes")
         h = request.headers
+
+        def ingested():  # validation and storing in one trip to the thread pool
+            sample = validate.parse(bytes(body), h.get("x-sphbench-branch", ""), h.get("x-sphbench-commit", ""),
+                                    h.get("x-sphbench-commit-date", ""))
+            return sample, ingest.store(engine, project_id, name, sample, thresholds)
+
         try:
-            sample = await run_in_threadpool(validate.parse, bytes(body), h.get("x-sphbench-branch", ""),
-                                             h.get("x-sphbench-commit", ""), h.get("x-sphbench-commit-date", ""))
+            sample, stored = await run_in_threadpool(ingested)
         except validate.Refused as e:
             return error(400, str(e))
-        stored = await run_in_threadpool(ingest.store, engine, project_id, sample, thresholds)
         return JSONResponse({"status": stored.status, "run_id": stored.run_id, "run_key": sample.attrs["run_key"],
                              "case": sample.attrs["case"], "solver": sample.attrs["solver"], "alerts": stored.alerts},
                             status_code=201 if stored.status == "stored" else 200)

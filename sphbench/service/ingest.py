@@ -5,26 +5,38 @@ transaction, so a failure anywhere (or a server killed mid-upload) leaves nothin
 Idempotent by file: a results.nc whose bytes (SHA-256) are already stored in the project
 stores nothing and answers ``already stored`` with the alerts the run raised when it was
 stored (a retried CI job fails again). A rerun under the same run key is another file (its
-times, machine or date differ) and is stored as one more sample of its series. Two uploads racing to create the same row (a solver, a branch, or the run
-itself) make one of them fail on a unique constraint; that one is rolled back whole and
-tried again, and then finds what the other created.
+times, machine or date differ) and is stored as one more sample of its series. Two uploads
+racing to create the same row (a solver, a branch, or the run itself) make one of them fail
+on a unique constraint; that one is rolled back whole and tried again, and then finds what
+the other created.
+
+The statements are SQLAlchemy Core, built once, on a Connection: building ORM statements and
+flushing a unit of work took about 12 of the 15 ms an upload spent in the database. The ids
+of solvers, machines, branches and commits are remembered once their transaction committed
+(such rows are never deleted), so a repeated upload looks none of them up.
 """
 
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass, field
+from datetime import datetime
 
-from sqlalchemy import Engine, select
+from sqlalchemy import Connection, Engine, bindparam, insert, select, update
 from sqlalchemy.exc import IntegrityError, OperationalError
-from sqlalchemy.orm import Session
 
 from . import thresholds as thresholds_mod
-from .model import Alert, Blob, Branch, Commit, Machine, Metric, Project, Run, Solver, Verdict
+from .model import Alert, Blob, Branch, Commit, Machine, Metric, Run, Solver, Verdict, now
 from .schema import WRITE
-from .validate import Sample, label
+from .validate import Sample
 
 TRIES = 8
+RUN, METRIC, VERDICT, ALERT, BLOB = (m.__table__ for m in (Run, Metric, Verdict, Alert, Blob))
+FIND_RUN = select(Run.id).where(Run.project_id == bindparam("project"), Run.blob_sha256 == bindparam("sha"))
+FIND_BLOB = select(Blob.sha256).where(Blob.sha256 == bindparam("sha"))
+ALERTS_OF = select(ALERT).where(ALERT.c.run_id == bindparam("run")).order_by(ALERT.c.id)
+INSERT_RUN = insert(RUN).returning(RUN.c.id)
 
 
 @dataclass
@@ -34,67 +46,114 @@ class Stored:
     alerts: list[dict] = field(default_factory=list)
 
 
-def alert_json(a: Alert) -> dict:
+def alert_json(a) -> dict:
+    """An alert (an ORM ``Alert`` or a row of its table) as the API shows it."""
+    created = a.created
     return {"id": a.id, "run_id": a.run_id, "kind": a.kind, "measure": a.measure, "value": a.value, "mean": a.mean,
             "std": a.std, "samples": a.samples, "limit": a.limit, "message": a.message,
-            "created": a.created.isoformat(timespec="seconds") if a.created else None}
+            "created": created.isoformat(timespec="seconds") if isinstance(created, datetime) else created}
 
 
-def _one(session: Session, model, **key):
-    """The row of ``model`` with ``key``, created when there is none (flushed, so a racing
-    insert fails here, inside the transaction)."""
-    found = session.scalar(select(model).filter_by(**key))
-    if found is None:
-        found = model(**key)
-        session.add(found)
-        session.flush()
-    return found
+class _Ids:
+    """Ids of rows that are only ever added, by (table, key), as committed."""
+
+    def __init__(self):
+        self.known: dict[tuple, tuple] = {}
+        self.lock = threading.Lock()
+
+    def get(self, key):
+        return self.known.get(key)
+
+    def update(self, found: dict) -> None:
+        with self.lock:
+            self.known.update(found)
 
 
-def _store(session: Session, project: Project, s: Sample, thresholds) -> Stored:
+_IDS: dict[str, _Ids] = {}  # per database URL
+_SQLITE_WRITER = threading.Lock()
+
+
+def _row(conn: Connection, table, key: dict, extra: dict, cache: _Ids, found: dict) -> tuple:
+    """(id, row) of the row of ``table`` with ``key``, created (with ``extra``) when there is
+    none: inside the transaction, so a racing insert fails here on the unique constraint."""
+    k = (table.name, *sorted(key.items()))
+    hit = cache.get(k)
+    if hit is None:
+        where = [table.c[c] == v for c, v in key.items()]
+        hit = conn.execute(select(table).where(*where)).first()
+        if hit is None:
+            new_id = conn.execute(insert(table).returning(table.c.id), {**key, **extra}).scalar_one()
+            hit = conn.execute(select(table).where(table.c.id == new_id)).first()
+        hit = tuple(hit)
+        found[k] = hit
+    return hit
+
+
+def _store(conn: Connection, project_id: int, project: str, s: Sample, thresholds, cache: _Ids) -> tuple[Stored, dict]:
     a = s.attrs
-    existing = session.scalar(select(Run.id).where(Run.project_id == project.id, Run.blob_sha256 == s.sha256))
+    found: dict = {}
+    existing = conn.execute(FIND_RUN, {"project": project_id, "sha": s.sha256}).scalar()
     if existing is not None:
-        alerts = session.scalars(select(Alert).where(Alert.run_id == existing).order_by(Alert.id))
-        return Stored("already stored", existing, [alert_json(x) for x in alerts])
+        alerts = conn.execute(ALERTS_OF, {"run": existing}).all()
+        return Stored("already stored", existing, [alert_json(x) for x in alerts]), found
     identity = a["solver_version"]
-    solver = session.scalar(select(Solver).filter_by(name=a["solver"], identity=identity))
-    if solver is None:
-        solver = Solver(name=a["solver"], identity=identity, version=identity.partition("+")[0])
-        session.add(solver)
-        session.flush()
-    machine = _one(session, Machine, name=a["machine_id"])
-    machine.description = str(a.get("machine", ""))[:500]
-    branch = _one(session, Branch, project_id=project.id, name=s.branch)
-    commit = _one(session, Commit, project_id=project.id, hash=s.commit)
-    if s.commit_date and not commit.date:
-        commit.date = s.commit_date
-    if session.get(Blob, s.sha256) is None:
-        session.add(Blob(sha256=s.sha256, size=len(s.data), data=s.data))
-    run = Run(project_id=project.id, case=a["case"], solver=solver, machine=machine, branch=branch, commit=commit,
-              blob_sha256=s.sha256, run_key=a["run_key"], parameters_digest=a["parameters_digest"],
-              overrides=str(a.get("overrides", "")), label=label(a), status=a["status"],
-              run_created=str(a.get("created", ""))[:40],
-              **s.cost)
-    run.metrics = [Metric(name=k, value=v) for k, v in s.metrics.items()]
-    run.verdicts = [Verdict(metric=v.metric, value=v.value, passed=v.passed, bound=v.bound, source=v.source,
-                            reported=v.reported, overridden=v.overridden) for v in s.verdicts]
-    session.add(run)
-    session.flush()
-    alerts = thresholds_mod.evaluate(session, run, s, thresholds, project.name)
-    session.add_all(alerts)
-    session.flush()
-    return Stored("stored", run.id, [alert_json(x) for x in alerts])
+    solver = _row(conn, Solver.__table__, {"name": a["solver"], "identity": identity},
+                  {"version": identity.partition("+")[0]}, cache, found)
+    description = str(a.get("machine", ""))[:500]
+    machine = _row(conn, Machine.__table__, {"name": a["machine_id"]}, {"description": description}, cache, found)
+    if machine[2] != description:  # the newest upload describes the machine
+        conn.execute(update(Machine.__table__).where(Machine.id == machine[0]).values(description=description))
+        found[("machine", ("name", a["machine_id"]))] = machine = (machine[0], machine[1], description)
+    branch = _row(conn, Branch.__table__, {"project_id": project_id, "name": s.branch}, {}, cache, found)
+    commit = _row(conn, Commit.__table__, {"project_id": project_id, "hash": s.commit}, {"date": s.commit_date},
+                  cache, found)
+    if s.commit_date and not commit[3]:
+        conn.execute(update(Commit.__table__).where(Commit.id == commit[0]).values(date=s.commit_date))
+        found[("git_commit", ("hash", s.commit), ("project_id", project_id))] = (*commit[:3], s.commit_date)
+    if conn.execute(FIND_BLOB, {"sha": s.sha256}).first() is None:
+        conn.execute(insert(BLOB), {"sha256": s.sha256, "size": len(s.data), "data": s.data})
+    run = dict(project_id=project_id, case=a["case"], solver_id=solver[0], machine_id=machine[0], branch_id=branch[0],
+               commit_id=commit[0], blob_sha256=s.sha256, run_key=a["run_key"],
+               parameters_digest=a["parameters_digest"], overrides=str(a.get("overrides", "")), label=s.label,
+               status=a["status"], run_created=str(a.get("created", ""))[:40], created=now(), **s.cost)
+    run_id = conn.execute(INSERT_RUN, run).scalar_one()
+    if s.metrics:
+        conn.execute(insert(METRIC), [{"run_id": run_id, "name": k, "value": v} for k, v in s.metrics.items()])
+    if s.verdicts:
+        conn.execute(insert(VERDICT), [{"run_id": run_id, "metric": v.metric, "value": v.value, "passed": v.passed,
+                                        "bound": v.bound, "source": v.source, "reported": v.reported,
+                                        "overridden": v.overridden} for v in s.verdicts])
+    stored = thresholds_mod.RunView.of(run, id=run_id, solver=solver[1], machine=machine[1])
+    alerts = []
+    for row in thresholds_mod.evaluate(conn, stored, s, thresholds, project):
+        row = {**row, "created": now()}
+        alerts.append(alert_json(thresholds_mod.AlertRow(id=conn.execute(insert(ALERT).returning(ALERT.c.id), row)
+                                                    .scalar_one(), **row)))
+    return Stored("stored", run_id, alerts), found
 
 
-def store(engine: Engine, project_id: int, sample: Sample, thresholds) -> Stored:
-    """Store ``sample`` in project ``project_id`` in one transaction (retried whole when a
-    concurrent upload won a race for a row, or SQLite stayed locked)."""
+def store(engine: Engine, project_id: int, project: str, sample: Sample, thresholds) -> Stored:
+    """Store ``sample`` in project ``project_id`` (named ``project``) in one transaction
+    (retried whole when a concurrent upload won a race for a row, or SQLite stayed locked).
+
+    On SQLite the writers of this process take turns on a lock of their own: SQLite's busy
+    handler polls a held lock by sleeping up to 100 ms, which halved the rate of four
+    concurrent uploaders against one."""
     writer = engine.execution_options(**{WRITE: True})
+    cache = _IDS.setdefault(engine.url.render_as_string(), _Ids())
+    turn = _SQLITE_WRITER if engine.dialect.name == "sqlite" else None
     for attempt in range(TRIES):
         try:
-            with Session(writer, expire_on_commit=False) as session, session.begin():
-                return _store(session, session.get(Project, project_id), sample, thresholds)
+            if turn:
+                turn.acquire()
+            try:
+                with writer.begin() as conn:
+                    stored, found = _store(conn, project_id, project, sample, thresholds, cache)
+            finally:
+                if turn:
+                    turn.release()
+            cache.update(found)  # committed: from now on these rows exist
+            return stored
         except (IntegrityError, OperationalError):
             if attempt == TRIES - 1:
                 raise

@@ -39,10 +39,9 @@ import tomllib
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
-from sqlalchemy import select
-from sqlalchemy.orm import Session
+from sqlalchemy import Connection, bindparam, select
 
-from .model import Alert, Metric, Run, Solver, Verdict
+from .model import Metric, Run, Solver, Verdict
 from .validate import Sample
 
 SPEED = {"stepping_s": +1, "particle_steps_per_s": -1}   # measure -> which way is worse
@@ -111,17 +110,77 @@ class Thresholds:
         return rule
 
 
-def _series(run: Run, solver_name: str):
-    """The stored runs of ``run``'s series before it, newest first."""
-    return (select(Run.id).join(Solver, Run.solver_id == Solver.id)
-            .where(Run.project_id == run.project_id, Run.branch_id == run.branch_id, Run.case == run.case,
-                   Run.machine_id == run.machine_id, Run.parameters_digest == run.parameters_digest,
-                   Solver.name == solver_name, Run.id != run.id, Run.status == "completed")
-            .order_by(Run.created.desc(), Run.id.desc()))
+@dataclass(frozen=True)
+class RunView:
+    """The run being stored, as ``ingest`` inserted it (a row of ``run``, plus its solver's and
+    machine's names for the messages)."""
+
+    id: int
+    project_id: int
+    branch_id: int
+    case: str
+    machine_id: int
+    parameters_digest: str
+    status: str
+    threads: int | None
+    stepping_s: float | None
+    particle_steps_per_s: float | None
+    solver: str
+    machine: str
+
+    @classmethod
+    def of(cls, row: dict, **more) -> RunView:
+        """From the inserted row's values (a superset of the fields) and ``more``."""
+        return cls(**{f.name: row[f.name] for f in fields(cls) if f.name not in more}, **more)
 
 
-def _z_alert(run: Run, kind: str, measure: str, value: float, window: list[float], direction: int,
-             rule: Rule) -> Alert | None:
+@dataclass(frozen=True)
+class AlertRow:
+    """A row of ``alert`` as inserted (what ``ingest.alert_json`` reads)."""
+
+    id: int
+    project_id: int
+    run_id: int
+    kind: str
+    measure: str
+    value: float | None
+    mean: float | None
+    std: float | None
+    samples: int
+    limit: float | None
+    message: str
+    created: object
+
+
+# The statements of a series, built once with bound parameters: a series is one project, branch,
+# case, machine, parameters digest and solver name; its runs before this one, newest first
+_SERIES_WHERE = (Run.project_id == bindparam("project_id"), Run.branch_id == bindparam("branch_id"),
+                 Run.case == bindparam("case"), Run.machine_id == bindparam("machine_id"),
+                 Run.parameters_digest == bindparam("parameters_digest"), Solver.name == bindparam("solver"),
+                 Run.id != bindparam("id"), Run.status == "completed")
+_ORDER = (Run.created.desc(), Run.id.desc())
+SERIES = (select(Run.id).join(Solver, Run.solver_id == Solver.id).where(*_SERIES_WHERE).order_by(*_ORDER)
+          .limit(bindparam("n")))
+SERIES_SPEED = (select(*(getattr(Run, m) for m in SPEED)).join(Solver, Run.solver_id == Solver.id)
+                .where(*_SERIES_WHERE, Run.threads == bindparam("threads")).order_by(*_ORDER).limit(bindparam("n")))
+WINDOW_METRICS = select(Metric.run_id, Metric.name, Metric.value).where(
+    Metric.run_id.in_(bindparam("ids", expanding=True)), Metric.name.in_(bindparam("names", expanding=True)))
+VERDICTS_OF = select(Verdict.metric, Verdict.passed).where(Verdict.run_id == bindparam("run"))
+
+
+def _params(run: RunView, n: int) -> dict:
+    return {"project_id": run.project_id, "branch_id": run.branch_id, "case": run.case, "machine_id": run.machine_id,
+            "parameters_digest": run.parameters_digest, "solver": run.solver, "id": run.id, "n": n}
+
+
+def _alert(run: RunView, kind: str, measure: str, value, message: str, **numbers) -> dict:
+    row = {"project_id": run.project_id, "run_id": run.id, "kind": kind, "measure": measure, "value": value,
+           "mean": None, "std": None, "samples": 1, "limit": None, "message": message}
+    return {**row, **numbers}
+
+
+def _z_alert(run: RunView, kind: str, measure: str, value: float, window: list[float], direction: int,
+             rule: Rule) -> dict | None:
     if len(window) < rule.min_samples or not window:
         return None
     mean = statistics.fmean(window)
@@ -134,45 +193,51 @@ def _z_alert(run: Run, kind: str, measure: str, value: float, window: list[float
     if not worse > rule.limit:
         return None
     side = "above" if z > 0 else "below"
-    return Alert(project_id=run.project_id, run_id=run.id, kind=kind, measure=measure, value=value, mean=mean,
-                 std=std, samples=len(window), limit=rule.limit,
-                 message=f"{run.case} / {run.solver.name} on {run.machine.name}: {measure} = {value:.4g}, "
-                         f"{abs(z):.1f} standard deviations {side} the mean {mean:.4g} of the last {len(window)} "
-                         f"runs (limit {rule.limit:g})")
+    return _alert(run, kind, measure, value,
+                  f"{run.case} / {run.solver} on {run.machine}: {measure} = {value:.4g}, "
+                  f"{abs(z):.1f} standard deviations {side} the mean {mean:.4g} of the last {len(window)} "
+                  f"runs (limit {rule.limit:g})", mean=mean, std=std, samples=len(window), limit=rule.limit)
 
 
-def evaluate(session: Session, run: Run, sample: Sample, thresholds: Thresholds, project: str) -> list[Alert]:
-    """The alerts that ``run`` (stored and flushed, not yet committed) raises."""
+def _accuracy_windows(conn: Connection, order: list[int], sizes: dict[str, int]) -> dict[str, list[float]]:
+    """Each accuracy measure's values in the newest ``sizes[measure]`` runs of ``order`` (the
+    series, newest first), in one query for all measures: a query built and sent per measure
+    was most of an upload's time in the database."""
+    out: dict[str, list[tuple[int, float]]] = {m: [] for m in sizes}
+    if order and sizes:
+        rank = {run_id: k for k, run_id in enumerate(order)}
+        for run_id, name, value in conn.execute(WINDOW_METRICS, {"ids": order, "names": sorted(sizes)}):
+            if rank[run_id] < sizes[name]:
+                out[name].append((rank[run_id], value))
+    return {m: [v for _, v in sorted(pairs)] for m, pairs in out.items()}
+
+
+def evaluate(conn: Connection, run: RunView, sample: Sample, thresholds: Thresholds, project: str) -> list[dict]:
+    """The alerts (rows of ``alert``) that ``run``, inserted in this transaction, raises."""
     alerts = []
-    solver_name = run.solver.name
     directions = {v.metric: v.direction for v in sample.verdicts}
+    rules = {m: thresholds.rule(project, m) for m in [*sorted(m for m in sample.metrics if m in directions), *SPEED]}
+    sizes = {m: r.window for m, r in rules.items() if m not in SPEED}
+    order = list(conn.execute(SERIES, _params(run, max([1, *sizes.values()]))).scalars())
     if run.status == "completed":
-        for measure, value in sorted(sample.metrics.items()):
-            if measure not in directions:
-                continue
-            rule = thresholds.rule(project, measure)
-            ids = _series(run, solver_name).limit(rule.window).subquery()
-            window = list(session.scalars(select(Metric.value).where(Metric.run_id.in_(select(ids.c.id)),
-                                                                     Metric.name == measure)))
-            alerts.append(_z_alert(run, "accuracy", measure, value, window, directions[measure], rule))
-        for measure, direction in SPEED.items():
+        windows = _accuracy_windows(conn, order, sizes)
+        for measure in sizes:
+            alerts.append(_z_alert(run, "accuracy", measure, sample.metrics[measure], windows[measure],
+                                   directions[measure], rules[measure]))
+        # speed: the newest runs of the series at the same thread count, one query for both measures
+        rows = conn.execute(SERIES_SPEED, {**_params(run, max(rules[m].window for m in SPEED)),
+                                           "threads": run.threads}).all()
+        for k, (measure, direction) in enumerate(SPEED.items()):
             value = getattr(run, measure)
-            if value is None:
-                continue
-            rule = thresholds.rule(project, measure)
-            column = getattr(Run, measure)
-            window = [v for v in session.scalars(_series(run, solver_name).with_only_columns(column)
-                                                 .where(Run.threads == run.threads, column.is_not(None))
-                                                 .limit(rule.window))]
-            alerts.append(_z_alert(run, "speed", measure, value, window, direction, rule))
-    previous = session.scalar(_series(run, solver_name).limit(1))
-    if previous is not None:
-        before = {v.metric: v.passed for v in session.scalars(select(Verdict).where(Verdict.run_id == previous))}
+            if value is not None:
+                window = [row[k] for row in rows[:rules[measure].window] if row[k] is not None]
+                alerts.append(_z_alert(run, "speed", measure, value, window, direction, rules[measure]))
+    if order:  # a gate that passed on the series' previous run and fails on this one
+        before = dict(conn.execute(VERDICTS_OF, {"run": order[0]}).all())
         for v in sample.verdicts:
             if not v.passed and not v.reported and before.get(v.metric):
-                alerts.append(Alert(project_id=run.project_id, run_id=run.id, kind="gate", measure=v.metric,
-                                    value=v.value, samples=1,
-                                    message=f"{run.case} / {solver_name} on {run.machine.name}: gate {v.metric} "
-                                            f"({v.bound}) passed on the previous run and fails on this one"
-                                            + (f" ({v.value:.4g})" if v.value is not None else "")))
+                alerts.append(_alert(run, "gate", v.metric, v.value,
+                                     f"{run.case} / {run.solver} on {run.machine}: gate {v.metric} "
+                                     f"({v.bound}) passed on the previous run and fails on this one"
+                                     + (f" ({v.value:.4g})" if v.value is not None else "")))
     return [a for a in alerts if a is not None]

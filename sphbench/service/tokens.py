@@ -9,7 +9,7 @@ import re
 import secrets
 from dataclasses import dataclass
 
-from sqlalchemy import select
+from sqlalchemy import bindparam, select
 from sqlalchemy.orm import Session
 
 from .model import Project, Token, now
@@ -70,6 +70,25 @@ def listing(session: Session) -> list[Listed]:
     rows = session.execute(select(Token, Project.name).join(Project).order_by(Token.id)).all()
     return [Listed(t.id, name, t.created.isoformat(timespec="seconds"),
                    t.revoked.isoformat(timespec="seconds") if t.revoked else "", t.sha256[:12]) for t, name in rows]
+
+
+WRITER = (select(Project.id, Token.sha256, Project.name).join(Project)
+          .where(Token.sha256 == bindparam("sha"), Token.revoked.is_(None)))
+
+
+def writable(conn, project_name: str, secret: str | None) -> int | None:
+    """The id of ``project_name`` when ``secret`` is a live token of it (as ``check``, in one
+    statement built once: it runs before every upload)."""
+    if not secret:
+        return None
+    presented = digest(secret)
+    row = conn.execute(WRITER, {"sha": presented}).first()
+    if row is None:
+        return None
+    project_id, stored, owner = row
+    ok = hmac.compare_digest(stored.encode(), presented.encode()) & hmac.compare_digest(owner.encode(),
+                                                                                         project_name.encode())
+    return project_id if ok else None
 
 
 def check(session: Session, project_name: str, secret: str | None) -> bool:

@@ -3,17 +3,17 @@ the attributes ``sphbench.results.dataset`` writes, within size limits, with nam
 safe pattern and finite metrics. ``parse`` returns a ``Sample`` or raises ``Refused``
 with one line.
 
-The bytes are written to a temporary file of a random name (no uploaded name ever reaches
-the file system) and read with xarray's netCDF4 engine; any failure to read is a refusal.
+The bytes are opened in memory with netCDF4 (nothing of an upload reaches the file system),
+and only what is kept is read: the global attributes, the scalar metrics and the gate
+columns (opening the file through xarray and a temporary file cost 19 of the 26 ms of an
+upload's validation); any failure to read is a refusal.
 """
 
 from __future__ import annotations
 
 import hashlib
 import math
-import os
 import re
-import tempfile
 import threading
 import tomllib
 from dataclasses import dataclass
@@ -69,6 +69,7 @@ class Sample:
     branch: str
     commit: str
     commit_date: str
+    label: str
 
 
 def _check(pattern: re.Pattern, value: str, what: str) -> str:
@@ -77,20 +78,53 @@ def _check(pattern: re.Pattern, value: str, what: str) -> str:
     return value
 
 
-def _open(data: bytes):
-    import xarray as xr
+@dataclass
+class Read:
+    """What ``_read`` takes out of a file: numbers decoded as xarray would (masked = NaN)."""
 
-    fd, path = tempfile.mkstemp(prefix="sphbench-upload-", suffix=".nc")
+    attrs: dict
+    metrics: dict[str, float]
+    gates: dict[str, list] | None   # the gate_* columns by variable name, None when no gate dimension
+
+
+def _values(var) -> list:
+    """A variable's values as a list, its ``_FillValue`` read as NaN (as xarray decodes it;
+    netCDF4's own masking, off here, cost a third of the reading)."""
+    import numpy as np
+
+    v = np.atleast_1d(var[...])
+    fill = var.__dict__.get("_FillValue")
+    if fill is not None and v.dtype.kind == "f":
+        v = np.where(v == fill, np.nan, v)
+    return v.tolist()
+
+
+def _scalar(name: str, var) -> float:
+    if var.ndim != 0:
+        raise ValueError(f"metric {name} is not a scalar")
+    return float(_values(var)[0])
+
+
+def _read(data: bytes) -> Read:
+    import netCDF4
+
     try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        try:
-            with NETCDF_LOCK, xr.open_dataset(path, engine="netcdf4") as ds:
-                return ds.load()
-        except Exception as e:  # whatever the netCDF library makes of bytes that are not a results.nc
-            raise Refused(f"not a netCDF results file ({type(e).__name__})") from None
-    finally:
-        os.unlink(path)
+        with NETCDF_LOCK, netCDF4.Dataset("upload", mode="r", memory=data) as nc:
+            nc.set_auto_maskandscale(False)
+            attrs = nc.__dict__
+            dims = set(nc.dimensions)
+            # a variable named after its dimension is a coordinate, not a metric (as xarray reads it)
+            metrics = {k: _scalar(k, v) for k, v in nc.variables.items()
+                       if k not in dims and v.__dict__.get("role") == "metric"}
+            gates = None
+            if "gate" in dims and "gate" in nc.variables:
+                gates = {k: _values(v) for k, v in nc.variables.items()
+                         if (k == "gate" or k.startswith("gate_")) and v.dimensions == ("gate",)}
+    except (ValueError, TypeError, KeyError, IndexError, AttributeError):
+        raise  # a file that opens but whose variables are not sphbench's: parse says so
+    except Exception as e:  # whatever the netCDF library makes of bytes that are not a results.nc
+        raise Refused(f"not a netCDF results file ({type(e).__name__})") from None
+    return Read(attrs, metrics, gates)
 
 
 def _number(v) -> float | None:
@@ -101,12 +135,18 @@ def _number(v) -> float | None:
     return x if math.isfinite(x) else None
 
 
-def _sources(parameters: str) -> dict[str, str]:
-    """Where each gate's bound comes from: its ``basis`` and ``refs`` in the resolved case."""
+def _toml(text) -> dict | None:
+    """A TOML attribute as a table, None when it is not TOML (parsed once per upload: three
+    parses of the resolved parameters were a tenth of an upload's time)."""
     try:
-        gates = tomllib.loads(parameters).get("gates", {})
+        return tomllib.loads(text or "")
     except tomllib.TOMLDecodeError:
-        return {}
+        return None
+
+
+def _sources(params: dict | None) -> dict[str, str]:
+    """Where each gate's bound comes from: its ``basis`` and ``refs`` in the resolved case."""
+    gates = (params or {}).get("gates", {})
     out = {}
     for metric, spec in gates.items():
         if isinstance(spec, dict) and "basis" in spec:
@@ -115,18 +155,18 @@ def _sources(parameters: str) -> dict[str, str]:
     return out
 
 
-def _verdicts(ds, sources: dict[str, str]) -> list[GateVerdict]:
-    if "gate" not in ds.coords:
+def _verdicts(gates: dict[str, list] | None, sources: dict[str, str]) -> list[GateVerdict]:
+    if gates is None or "gate" not in gates:
         return []
-    n = ds.sizes["gate"]
+    n = len(gates["gate"])
     if n > MAX_METRICS:
         raise Refused(f"{n} gates: at most {MAX_METRICS}")
-    names = [_check(NAME, str(m), "gate metric") for m in ds["gate"].values]
+    names = [_check(NAME, str(m), "gate metric") for m in gates["gate"]]
     if len(set(names)) < n:
         raise Refused("a gate is judged twice in the file")
 
     def column(name: str, default) -> list:
-        return list(ds[name].values) if name in ds else [default] * n
+        return gates[name] if name in gates else [default] * n
 
     return [GateVerdict(metric, _number(value), bool(int(passed)), str(bound)[:200], sources.get(metric, "")[:500],
                         bool(int(reported)), bool(int(overridden)))
@@ -135,15 +175,14 @@ def _verdicts(ds, sources: dict[str, str]) -> list[GateVerdict]:
                 column("gate_reported", 0), column("gate_overridden", 0), strict=True)]
 
 
-def label(attrs: dict) -> str:
-    """``hydrostatic 2D 10 across, time.end=0.2``: the case, its dimension and resolution, and
-    the stored ``--set`` overrides (read from the file alone: the server opens no case file
-    named by an upload)."""
-    try:
-        params = tomllib.loads(attrs.get("parameters") or "")
-        stored = tomllib.loads(attrs.get("overrides") or "").get("set", {})
-    except tomllib.TOMLDecodeError:
+def label(attrs: dict, params: dict | None) -> str:
+    """``hydrostatic 2D 10 across, time.end=0.2``: the case, its dimension and resolution
+    (from ``params``, the parsed ``parameters``), and the stored ``--set`` overrides (read from
+    the file alone: the server opens no case file named by an upload)."""
+    overrides = _toml(attrs.get("overrides"))
+    if params is None or overrides is None:
         return attrs["case"]
+    stored = overrides.get("set", {})
     words = [attrs["case"]]
     if "dimension" in params:
         words.append(f"{params['dimension']}D")
@@ -176,8 +215,8 @@ def _parse(data: bytes, branch: str, commit: str, commit_date: str) -> Sample:
         raise Refused(f"branch {branch[:80]!r} is not allowed ('..' or '//')")
     _check(COMMIT, commit, "commit")
     _check(DATE, commit_date, "commit date")
-    ds = _open(data)
-    attrs = dict(ds.attrs)
+    read = _read(data)
+    attrs = read.attrs
     for key, value in attrs.items():
         if isinstance(value, str) and len(value) > MAX_ATTR_CHARS:
             raise Refused(f"attribute {key[:60]!r}: {len(value)} characters, at most {MAX_ATTR_CHARS}")
@@ -191,9 +230,7 @@ def _parse(data: bytes, branch: str, commit: str, commit_date: str) -> Sample:
     for key in ("solver_version", "machine_id", "status"):
         if len(attrs[key]) > 200:
             raise Refused(f"attribute {key!r}: {len(attrs[key])} characters, at most 200")
-    from ..results import metrics as metrics_of
-
-    metrics = metrics_of(ds)
+    metrics = read.metrics
     if len(metrics) > MAX_METRICS:
         raise Refused(f"{len(metrics)} metrics: at most {MAX_METRICS}")
     for name, value in metrics.items():
@@ -203,5 +240,6 @@ def _parse(data: bytes, branch: str, commit: str, commit_date: str) -> Sample:
     cost = {column: _number(attrs.get(attr)) for column, attr in COST.items()}
     for column in ("steps", "threads"):
         cost[column] = None if cost[column] is None else int(cost[column])
-    return Sample(hashlib.sha256(data).hexdigest(), data, attrs, metrics,
-                  _verdicts(ds, _sources(attrs.get("parameters", ""))), cost, branch, commit, commit_date)
+    params = _toml(attrs.get("parameters"))
+    return Sample(hashlib.sha256(data).hexdigest(), data, attrs, metrics, _verdicts(read.gates, _sources(params)), cost,
+                  branch, commit, commit_date, label(attrs, params))
