@@ -7,11 +7,14 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import socket
 import subprocess
+import sys
 import tempfile
 import threading
 import time
+import urllib.request
 import uuid
 from pathlib import Path
 
@@ -157,3 +160,62 @@ def clone(source: Path, out: Path, run_key: str | None = None, scale: dict[str, 
     d = store.new_run(out, *folder, ds.attrs["run_key"], {})
     ds.to_netcdf(d / store.RESULTS, engine="netcdf4")
     return d / store.RESULTS
+
+
+PROGRAM = Path(sys.executable).parent / "sphbench"
+
+
+class Program:
+    """The installed ``sphbench server`` as a process of its own over ``url`` (its own
+    interpreter: a test's uploaders do not share its lock on Python)."""
+
+    def __init__(self, url: str, *extra: str):
+        self.db = url
+        self.port = free_port()
+        self.url = f"http://127.0.0.1:{self.port}"
+        self.proc = subprocess.Popen([str(PROGRAM), "server", "--db", url, "--port", str(self.port), *extra],
+                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                urllib.request.urlopen(self.url + "/api/v1/projects", timeout=5).read()
+                return
+            except OSError:
+                assert self.proc.poll() is None and time.monotonic() < deadline, self.proc.communicate()
+                time.sleep(0.1)
+
+    def token(self, project: str) -> str:
+        done = subprocess.run([str(PROGRAM), "server", "--db", self.db, "token", "create", project],
+                              capture_output=True, text=True, timeout=120)
+        assert done.returncode == 0, done.stderr
+        return done.stdout.split()[0]
+
+    def kill(self) -> None:
+        self.proc.kill()
+        self.proc.communicate(timeout=30)
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+            self.proc.communicate(timeout=30)
+
+
+def file_variants(source: Path, n: int) -> list[tuple[str, bytes]]:
+    """``n`` copies of a results.nc under new run keys, in memory: (run key, bytes)."""
+    import netCDF4
+
+    with open(source, "rb") as f:
+        data = f.read()
+    out = []
+    folder = Path(tempfile.mkdtemp(prefix="sphbench-variants-"))
+    try:
+        for k in range(n):  # netCDF4 changes one attribute in place: xarray rewrote the whole file, 10x slower
+            path = folder / f"{k}.nc"
+            path.write_bytes(data)
+            key = uuid.uuid4().hex[:20]
+            with netCDF4.Dataset(path, "a") as nc:
+                nc.setncattr("run_key", key)
+            out.append((key, path.read_bytes()))
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+    return out

@@ -31,7 +31,7 @@ def test_the_migrations_build_the_schema_the_model_describes(db_url):
     assert schema.current(eng) is None
     schema.upgrade(eng)
     schema.upgrade(eng)  # at every start: a second time changes nothing
-    assert schema.current(eng) == "0002"
+    assert schema.current(eng) == "0003"
     with eng.connect() as conn:
         assert compare_metadata(MigrationContext.configure(conn), Base.metadata) == []
     eng.dispose()
@@ -67,7 +67,7 @@ def test_a_database_at_0001_upgrades_keeping_its_runs_and_then_takes_reruns_of_a
     with pytest.raises(IntegrityError), eng.begin() as conn:  # 0001: one run per run key
         _row(conn, "run", **{**run, "blob_sha256": "b" * 64})
     schema.upgrade(eng)
-    assert schema.current(eng) == "0002"
+    assert schema.current(eng) == "0003"
     with eng.begin() as conn:
         assert conn.execute(text("SELECT id, run_key, blob_sha256 FROM run")).all() == [(1, "abcd1234", "a" * 64)]
         assert conn.execute(text("SELECT value FROM metric WHERE run_id = 1")).scalar_one() == 0.02
@@ -131,3 +131,28 @@ def test_the_server_program_starts_on_an_empty_folder_and_stops_on_sigterm(tmp_p
     taken = subprocess.run([str(PROGRAM), "server", "--data", str(data), "--thresholds", str(tmp_path / "none.toml")],
                            capture_output=True, text=True, timeout=120)
     assert taken.returncode == 2 and "--thresholds" in taken.stderr
+
+
+def test_the_index_query_reads_the_covering_index_and_sorts_only_its_groups(tmp_path):
+    """On SQLite (the default database) the latest run per branch, case, machine and solver is
+    found from ``ix_run_latest`` alone: without it every run's row is read and sorted."""
+    from sqlalchemy import text
+    from sqlalchemy.orm import Session
+
+    from service_bulk import fill
+    from sphbench.service import queries
+
+    eng = schema.engine(f"sqlite:///{tmp_path / 's.db'}")
+    schema.upgrade(eng)
+    fill(eng, 3000)
+    sql = str(queries.latest_ids(1).compile(eng, compile_kwargs={"literal_binds": True}))
+    with eng.connect() as conn:
+        conn.exec_driver_sql("ANALYZE")
+        plan = " | ".join(row[3] for row in conn.execute(text("EXPLAIN QUERY PLAN " + sql)))
+        newest = {tuple(r) for r in conn.execute(text(
+            'SELECT max(run.id) FROM run JOIN solver ON run.solver_id = solver.id '
+            'GROUP BY run.branch_id, run."case", run.machine_id, solver.name'))}
+    assert "COVERING INDEX ix_run_latest" in plan and plan.count("TEMP B-TREE") == 1, plan
+    with Session(eng) as session:
+        assert {(r.id,) for r in queries.latest(session, 1)} == newest  # the same runs as the plain grouping
+    eng.dispose()

@@ -30,7 +30,7 @@ from starlette.requests import Request
 from starlette.responses import HTMLResponse, JSONResponse, Response
 from starlette.routing import Route
 
-from . import ingest, pages, tokens, validate
+from . import ingest, pages, queries, tokens, validate
 from .model import Alert, Blob, Branch, Project, Run, Solver
 from .thresholds import Thresholds
 
@@ -72,8 +72,9 @@ def run_json(run: Run, project: str) -> dict:
             "results": f"/api/v1/projects/{quote(project, safe='')}/runs/{run.id}/results.nc"}
 
 
-RUN_LOADS = (joinedload(Run.solver), joinedload(Run.machine), joinedload(Run.branch), joinedload(Run.commit),
-             selectinload(Run.metrics), selectinload(Run.verdicts))
+NAMES = (joinedload(Run.solver), joinedload(Run.machine), joinedload(Run.branch), joinedload(Run.commit))
+RUN_LOADS = (*NAMES, selectinload(Run.metrics), selectinload(Run.verdicts))
+INDEX_LOADS = (*NAMES, selectinload(Run.verdicts))  # the index shows verdicts, not metrics
 
 
 def create_app(engine: Engine, thresholds: Thresholds | None = None, max_bytes: int = validate.MAX_BYTES) -> Starlette:
@@ -193,10 +194,7 @@ def create_app(engine: Engine, thresholds: Thresholds | None = None, max_bytes: 
         return HTMLResponse(pages.projects(_public_projects(session)))
 
     def page_index(session, request, project):
-        latest = (select(func.max(Run.id)).join(Solver, Run.solver_id == Solver.id)
-                  .where(Run.project_id == project.id)
-                  .group_by(Run.branch_id, Run.case, Solver.name, Run.machine_id))
-        runs = list(session.scalars(select(Run).where(Run.id.in_(latest)).options(*RUN_LOADS)))
+        runs = queries.latest(session, project.id, INDEX_LOADS)
         n_alerts = session.scalar(select(func.count(Alert.id)).where(Alert.project_id == project.id))
         return HTMLResponse(pages.index(project.name, runs, n_alerts))
 
