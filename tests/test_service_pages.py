@@ -1,10 +1,17 @@
 """The service's dashboard in headless Chromium: the projects page, a project's index (the
 latest verdict per case, solver and machine on each branch, in colour and in words) and, after
 an upload that made a metric worse, the alert on the alerts page, which is linked from the
-index. Every page answers 200 and fetches nothing from elsewhere."""
+index; the case page (a figure per gated metric and the stepping time) and the comparison of
+two branches, both reached by links from the index. Every page answers 200 and fetches nothing
+from elsewhere."""
 
 from service_support import Server, clone, real_run  # noqa: F401  (a fixture)
 from sphbench.service import client
+
+
+def _status(browser) -> int:
+    """The HTTP status of the page shown (Chromium's navigation timing records it)."""
+    return browser.execute_script("return performance.getEntriesByType('navigation')[0].responseStatus")
 
 
 def test_the_dashboard_shows_verdicts_and_an_alert_in_chromium(real_run, tmp_path, browser):
@@ -20,7 +27,7 @@ def test_the_dashboard_shows_verdicts_and_an_alert_in_chromium(real_run, tmp_pat
         link.click()
         assert browser.title == "demo: latest verdicts"
         headings = [h.text for h in browser.find_elements("css selector", "h2")]
-        assert headings == ["branch feature", "branch main"]
+        assert headings == ["branch feature compare with main", "branch main"]
         cells = browser.find_elements("css selector", "td.fail")
         assert len(cells) == 2 and all(c.text.startswith("FAIL") for c in cells)
         colour = cells[0].value_of_css_property("background-color")
@@ -32,5 +39,20 @@ def test_the_dashboard_shows_verdicts_and_an_alert_in_chromium(real_run, tmp_pat
         resources = browser.execute_script("return performance.getEntriesByType('resource').map(e => e.name)")
         assert resources == []  # nothing fetched: no script, style sheet, font or image from anywhere
         browser.save_screenshot(str(tmp_path / "alerts.png"))
+
+        for link, title in (("hydrostatic", "demo: hydrostatic"), ("compare with main", "demo: branch main against feature")):
+            browser.get(server.url + "/projects/demo")
+            browser.find_elements("link text", link)[0].click()
+            assert browser.title == title
+            assert _status(browser) == 200
+            assert browser.find_elements("css selector", "svg")
+            if link != "hydrostatic":  # main's newest run is the worse one: feature's is better
+                assert [c.text for c in browser.find_elements("css selector", "td.pass")][:1] == ["better"]
+            assert browser.execute_script("return performance.getEntriesByType('resource').length") == 0
+            browser.save_screenshot(str(tmp_path / f"{link.replace(' ', '_')}.png"))
+        browser.get(server.url + "/projects/demo/cases/hydrostatic")
+        figures = browser.find_elements("css selector", "svg")
+        assert len(figures) >= 2 and all(f.size["width"] > 300 for f in figures)
+        assert browser.find_elements("css selector", "svg a circle")  # the points, each a link to its run
     finally:
         server.stop()

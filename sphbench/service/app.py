@@ -11,7 +11,14 @@ dashboard pages.
     GET /api/v1/projects/{project}/runs?case=&solver=&branch=&page=&per_page=
     GET /api/v1/projects/{project}/runs/{run_id}   /runs/{run_id}/results.nc
     GET /api/v1/projects/{project}/alerts?page=&per_page=
-    GET /  /projects/{project}  /projects/{project}/alerts     HTML
+    GET /api/v1/projects/{project}/latest?page=&per_page=          the index's runs
+    GET /api/v1/projects/{project}/cases/{case}?page=&per_page=    a case's points over commits
+    GET /api/v1/projects/{project}/compare?a=&b=&by=branch|commit&tolerance=&max_slowdown=&page=
+    GET /api/v1/openapi.json
+    GET /  /projects/{project}  /projects/{project}/cases/{case}  /projects/{project}/compare
+        /projects/{project}/alerts     HTML
+
+An error is one line: {"error": ...} under /api/, a one-line HTML page elsewhere.
 
 Reads are public unless the project is private; then they need a token of the project.
 The database work runs in Starlette's thread pool (SQLAlchemy's sessions are synchronous).
@@ -26,11 +33,12 @@ from sqlalchemy import Engine, func, select
 from sqlalchemy.orm import Session, joinedload, selectinload
 from starlette.applications import Starlette
 from starlette.concurrency import run_in_threadpool
+from starlette.exceptions import HTTPException
 from starlette.requests import Request
 from starlette.responses import HTMLResponse, JSONResponse, Response
 from starlette.routing import Route
 
-from . import ingest, pages, queries, tokens, validate
+from . import ingest, openapi, pages, queries, tokens, validate, views
 from .model import Alert, Blob, Branch, Project, Run, Solver
 from .thresholds import Thresholds
 
@@ -38,8 +46,16 @@ PER_PAGE, MAX_PER_PAGE = 50, 500
 BEARER = re.compile(r"Bearer\s+(\S+)", re.IGNORECASE)
 
 
-def error(status: int, message: str) -> JSONResponse:
+def error(status: int, message: str, request: Request | None = None) -> Response:
+    """JSON for the API (and uploads); an HTML page for a browser's path."""
+    if request is not None and not request.url.path.startswith("/api/"):
+        return HTMLResponse(pages.error(status, message), status_code=status)
     return JSONResponse({"error": message}, status_code=status)
+
+
+async def _http_error(request: Request, exc: HTTPException) -> Response:
+    """Starlette's own errors (no such route, a method not allowed) in the same two forms."""
+    return error(exc.status_code, exc.detail if isinstance(exc.detail, str) else "error", request)
 
 
 def _secret(request: Request) -> str | None:
@@ -48,14 +64,7 @@ def _secret(request: Request) -> str | None:
 
 
 def _paging(request: Request) -> tuple[int, int]:
-    try:
-        page = int(request.query_params.get("page", 1))
-        per_page = int(request.query_params.get("per_page", PER_PAGE))
-    except ValueError:
-        raise validate.Refused("page and per_page must be whole numbers") from None
-    if page < 1 or not 1 <= per_page <= MAX_PER_PAGE:
-        raise validate.Refused(f"page from 1, per_page from 1 to {MAX_PER_PAGE}")
-    return page, per_page
+    return views.paging(request, PER_PAGE, MAX_PER_PAGE)
 
 
 def run_json(run: Run, project: str) -> dict:
@@ -95,11 +104,13 @@ def create_app(engine: Engine, thresholds: Thresholds | None = None, max_bytes: 
             with Session(engine) as session:
                 project = readable(session, request) if "project" in request.path_params else None
                 if "project" in request.path_params and project is None:
-                    return error(404, f"no project {request.path_params['project']!r}")
+                    return error(404, f"no project {request.path_params['project']!r}", request)
                 try:
                     return view(session, request, project)
                 except validate.Refused as e:
-                    return error(400, str(e))
+                    return error(400, str(e), request)
+                except LookupError as e:  # a view's "no such ..."
+                    return error(404, str(e.args[0]), request)
         return endpoint
 
     async def upload(request: Request) -> Response:
@@ -166,12 +177,14 @@ def create_app(engine: Engine, thresholds: Thresholds | None = None, max_bytes: 
 
     def api_run(session, request, project):
         run = _run(session, request, project)
-        return error(404, "no such run") if run is None else JSONResponse(run_json(run, project.name))
+        if run is None:
+            raise LookupError("no such run")
+        return JSONResponse(run_json(run, project.name))
 
     def api_results(session, request, project):
         run = _run(session, request, project)
         if run is None:
-            return error(404, "no such run")
+            raise LookupError("no such run")
         blob = session.get(Blob, run.blob_sha256)
         return Response(blob.data, media_type="application/x-netcdf",
                         headers={"Content-Disposition": f'attachment; filename="{run.run_key}.nc"'})
@@ -203,7 +216,7 @@ def create_app(engine: Engine, thresholds: Thresholds | None = None, max_bytes: 
         total, rows = _alerts(session, project, page, per_page)
         return HTMLResponse(pages.alerts(project.name, rows, page, page * per_page < total))
 
-    return Starlette(routes=[
+    routes = [
         Route("/api/v1/projects/{project}/runs", upload, methods=["POST"]),
         Route("/api/v1/projects", reading(api_projects)),
         Route("/api/v1/projects/{project}/runs", reading(api_runs), methods=["GET"]),
@@ -213,4 +226,13 @@ def create_app(engine: Engine, thresholds: Thresholds | None = None, max_bytes: 
         Route("/", reading(page_projects)),
         Route("/projects/{project}", reading(page_index)),
         Route("/projects/{project}/alerts", reading(page_alerts)),
-    ])
+        Route("/api/v1/projects/{project}/latest", reading(views.api_latest(INDEX_LOADS, run_json, PER_PAGE,
+                                                                             MAX_PER_PAGE))),
+        Route("/api/v1/projects/{project}/cases/{case}", reading(views.api_case(RUN_LOADS))),
+        Route("/projects/{project}/cases/{case}", reading(views.page_case(RUN_LOADS))),
+        Route("/api/v1/projects/{project}/compare", reading(views.api_compare(RUN_LOADS, PER_PAGE, MAX_PER_PAGE))),
+        Route("/projects/{project}/compare", reading(views.page_compare(RUN_LOADS))),
+    ]
+    schema = openapi.schema(routes)
+    routes.append(Route("/api/v1/openapi.json", lambda request: JSONResponse(schema)))
+    return Starlette(routes=routes, exception_handlers={HTTPException: _http_error})

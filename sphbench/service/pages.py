@@ -1,6 +1,8 @@
 """The dashboard's HTML, rendered on the server from rows already queried: the projects,
 a project's index (the latest verdict of each case for each solver and machine, per
-branch) and its alerts. Self-contained pages: inline style, no script, nothing fetched
+branch, each case linking to its page), a case's history (``series``: every gated metric and
+the stepping time over commit dates, inline SVG), a comparison of two branches or commits
+(``comparing``), and the alerts. Self-contained pages: inline style, no script, nothing fetched
 from elsewhere. Every verdict is written in words as well as coloured."""
 
 from __future__ import annotations
@@ -8,6 +10,7 @@ from __future__ import annotations
 from html import escape
 from urllib.parse import quote
 
+from . import svg
 from .model import Alert, Run
 
 STYLE = """body{font:14px/1.4 system-ui,sans-serif;margin:1.5em;color:#222}table{border-collapse:collapse;margin:.5em 0 1.5em}
@@ -24,7 +27,18 @@ def page(title: str, body: str, nav: str = "") -> str:
 def _nav(project: str) -> str:
     p = quote(project, safe="")
     return (f'<a href="/">projects</a><a href="/projects/{p}">{escape(project)}</a>'
-            f'<a href="/projects/{p}/alerts">alerts</a>')
+            f'<a href="/projects/{p}/compare">compare</a><a href="/projects/{p}/alerts">alerts</a>')
+
+
+def _case_href(project: str, case: str) -> str:
+    return f"/projects/{quote(project, safe='')}/cases/{quote(case, safe='')}"
+
+
+def error(status: int, message: str) -> str:
+    """A browser's error page: one line of HTML, the status and the message."""
+    line = escape(f"{status}: {message}")
+    return (f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>{line}</title></head>'
+            f'<body><p>{line} (<a href="/">the projects</a>)</p></body></html>')
 
 
 def _count(n: int, what: str) -> str:
@@ -74,8 +88,12 @@ def index(project: str, latest: list[Run], alerts_count: int) -> str:
                 css, words = verdict(r)
                 tds.append(f'<td class="{css}" title="{escape(r.label)}, run {escape(r.run_key)}">{escape(words)}<br>'
                            f"<small>{escape(r.commit.hash[:10])} {escape(r.commit.date[:10])}</small></td>")
-            rows.append(f"<tr><th>{escape(case)}</th>{''.join(tds)}</tr>")
-        parts.append(f"<h2>branch {escape(branch)}</h2><table><tr><th>case</th>{head}</tr>{''.join(rows)}</table>")
+            rows.append(f'<tr><th><a href="{_case_href(project, case)}">{escape(case)}</a></th>{"".join(tds)}</tr>')
+        versus = "" if branch == "main" or "main" not in by_branch else (
+            f' <small><a href="/projects/{quote(project, safe="")}/compare?a=main&amp;b={quote(branch, safe="")}">'
+            f"compare with main</a></small>")
+        parts.append(f"<h2>branch {escape(branch)}{versus}</h2><table><tr><th>case</th>{head}</tr>{''.join(rows)}"
+                     "</table>")
     if not latest:
         parts.append("<p>No run stored yet.</p>")
     return page(f"{project}: latest verdicts", "".join(parts), _nav(project))
@@ -91,3 +109,52 @@ def alerts(project: str, rows: list[Alert], page_no: int, more: bool) -> str:
     pager = "".join([f'<a href="/projects/{p}/alerts?page={page_no - 1}">newer</a> ' if page_no > 1 else "",
                      f'<a href="/projects/{p}/alerts?page={page_no + 1}">older</a>' if more else ""])
     return page(f"{project}: alerts", body + f"<p>{pager}</p>", _nav(project))
+
+
+def _pager(base: str, page_no: int, more: bool) -> str:
+    sep = "&amp;" if "?" in base else "?"
+    return "<p>" + "".join([f'<a href="{base}{sep}page={page_no - 1}">newer</a> ' if page_no > 1 else "",
+                            f'<a href="{base}{sep}page={page_no + 1}">older</a>' if more else ""]) + "</p>"
+
+
+def case(project: str, name: str, sets, figures, total: int, page_no: int, more: bool) -> str:
+    """``sets``: ``series.ParameterSet`` newest first; ``figures(set)``: its SVGs."""
+    p = quote(project, safe="")
+    parts = [f"<p>{_count(total, 'completed run')} of {escape(name)}; each point links to its run "
+             f'(<a href="/api/v1/projects/{p}/cases/{quote(name, safe="")}">this page as JSON</a>). '
+             "Dashed red: the gate's bound on the newest run.</p>"]
+    for ps in sets:
+        parts.append(f"<h2>{escape(ps.label)} <small>parameters {escape(ps.digest[:10])}</small></h2>")
+        parts.extend(f"<figure>{svg}</figure>" for svg in figures(ps))
+    if not sets:
+        parts.append("<p>No completed run of this case.</p>")
+    parts.append(_pager(_case_href(project, name), page_no, more))
+    return page(f"{project}: {name}", "".join(parts), _nav(project))
+
+
+def compare(project: str, a: str, b: str, by: str, comparisons, tolerance: float, max_slowdown: float) -> str:
+    p = quote(project, safe="")
+    picked = lambda v: " selected" if by == v else ""  # noqa: E731
+    form = (f'<form method="get" action="/projects/{p}/compare">A <input name="a" value="{escape(a)}"> '
+            f'B <input name="b" value="{escape(b)}"> <select name="by"><option value="branch"{picked("branch")}>'
+            f'branches</option><option value="commit"{picked("commit")}>commits</option></select> '
+            f'tolerance <input name="tolerance" value="{tolerance:g}" size="5"> max slowdown '
+            f'<input name="max_slowdown" value="{max_slowdown:g}" size="5"> <button>compare</button></form>')
+    if not (a and b):
+        return page(f"{project}: compare", form, _nav(project))
+    parts = [form]
+    css = {"worse": "fail", "better": "pass"}
+    for c in comparisons:
+        rows = "".join(f'<tr><td>{escape(r.metric)}</td><td>{r.a:.4g}</td><td>{r.b:.4g}</td><td>{r.ratio:.4g}</td>'
+                       f'<td class="{css.get(r.verdict, "none")}">{escape(r.verdict)}</td><td>{escape(r.detail)}</td></tr>'
+                       for r in c.rows)
+        parts.append(f'<h2><a href="{_case_href(project, c.case)}">{escape(c.label)}</a> / {escape(c.solver)} '
+                     f"<small>parameters {escape(c.digest[:10])}</small></h2><table><tr><th>metric</th><th>A</th>"
+                     f"<th>B</th><th>B / A</th><th>verdict</th><th>note</th></tr>{rows}</table>"
+                     f"<figure>{svg.ratios(f'{c.label} / {c.solver}: B / A', [(r.metric, r.ratio, r.verdict) for r in c.rows])}"
+                     "</figure>")
+    worse = sum(r.worse for c in comparisons for r in c.rows)
+    parts.insert(1, f"<p>compared {_count(len(comparisons), 'case/solver pair')}: {worse} worse</p>" if comparisons
+                 else "<p>Nothing to compare: no case, solver and parameters on both sides.</p>")
+    title = f"{project}: {by} {a} against {b}"
+    return page(title, "".join(parts), _nav(project))
