@@ -3,20 +3,22 @@ compare`` judges two results folders, by ``sphbench.history``'s own functions (t
 of each case, solver and parameter set on both sides, accuracy by its gate's side and the
 tolerance, speed by medians of repeated runs against their spread).
 
-A side is a commit (a hash prefix: every run made at it, on any branch) or a branch: for each
-case, solver and parameter set, the runs at the newest commit that ran it on the branch
-(several runs at one commit are the repeats a speed judgement needs). At most ``MAX_RUNS``
-of a side's newest runs are read."""
+A side is a commit (a hash prefix: every run made at it, on any branch; at most ``MAX_RUNS``
+of them, the newest) or a branch: for each case, solver and parameter set, the runs on the
+branch at the commit of its newest stored run (several runs at one commit are the repeats a
+speed judgement needs). A branch's side is found in two queries that read only those runs:
+loading a side's newest 5000 runs to pick them took 1.9 s at 10^5 runs."""
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
-from sqlalchemy import select
-from sqlalchemy.orm import Session
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session, joinedload
 
-from .model import Branch, Commit, Run
+from .model import Branch, Commit, Run, Solver
 from .series import gate_spec, when
 
 MAX_RUNS = 5000
@@ -31,7 +33,8 @@ class _Stored:
     label: str
 
 
-def _point(run: Run):
+@functools.cache
+def _point_class():
     from .. import history
 
     class Point(history.Point):
@@ -39,6 +42,10 @@ def _point(run: Run):
         def label(self) -> str:  # the stored label: the server reads no case file
             return self.run.label
 
+    return Point
+
+
+def _point(run: Run):
     metrics = {m.name: m.value for m in run.metrics}
     if run.particle_steps_per_s is not None:
         metrics[SPEED] = run.particle_steps_per_s
@@ -46,24 +53,26 @@ def _point(run: Run):
     attrs = {"case": run.case, "solver": run.solver.name, "parameters_digest": run.parameters_digest,
              "created": f"{when(run).isoformat()} {run.id:012d}", "machine_id": run.machine.name,
              "threads": run.threads}
-    return Point(_Stored(attrs, run.label), metrics, gates)
+    return _point_class()(_Stored(attrs, run.label), metrics, gates)
 
 
 def side(session: Session, project_id: int, by: str, name: str, loads=()) -> list[Run]:
     q = select(Run).where(Run.project_id == project_id, Run.status == "completed")
     if by == "commit":
         q = q.join(Commit, Run.commit_id == Commit.id).where(Commit.hash.startswith(name, autoescape=True))
-    else:
-        q = q.join(Branch, Run.branch_id == Branch.id).where(Branch.name == name)
-    runs = session.scalars(q.options(*loads).order_by(Run.id.desc()).limit(MAX_RUNS)).all()
-    if by == "commit":
-        return list(runs)
-    newest: dict[tuple, tuple] = {}
-    for r in runs:
-        key = (r.case, r.solver.name, r.parameters_digest)
-        at = (when(r), r.commit_id)
-        newest[key] = max(newest.get(key, at), at)
-    return [r for r in runs if (when(r), r.commit_id) == newest[(r.case, r.solver.name, r.parameters_digest)]]
+        return list(session.scalars(q.options(*loads).order_by(Run.id.desc()).limit(MAX_RUNS)))
+    on_branch = (Run.project_id == project_id, Run.status == "completed", Branch.name == name)
+    newest = (select(func.max(Run.id)).join(Branch, Run.branch_id == Branch.id).join(Solver, Run.solver_id == Solver.id)
+              .where(*on_branch).group_by(Run.case, Run.parameters_digest, Solver.name))
+    heads = {(r.case, r.parameters_digest, r.solver.name): r.commit_id
+             for r in session.scalars(select(Run).where(Run.id.in_(newest)).options(joinedload(Run.solver)))}
+    if not heads:
+        return []
+    runs = session.scalars(select(Run).join(Branch, Run.branch_id == Branch.id)
+                           .where(*on_branch, Run.commit_id.in_(set(heads.values())),
+                                  Run.case.in_({case for case, _, _ in heads}))
+                           .options(*loads).order_by(Run.id))
+    return [r for r in runs if heads.get((r.case, r.parameters_digest, r.solver.name)) == r.commit_id]
 
 
 def compare(a_runs: list[Run], b_runs: list[Run], tolerance: float, max_slowdown: float):

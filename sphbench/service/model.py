@@ -105,7 +105,7 @@ class Run(Base):
     solver_id: Mapped[int] = mapped_column(ForeignKey("solver.id"))
     machine_id: Mapped[int] = mapped_column(ForeignKey("machine.id"))
     branch_id: Mapped[int] = mapped_column(ForeignKey("branch.id"))
-    commit_id: Mapped[int] = mapped_column(ForeignKey("git_commit.id"))
+    commit_id: Mapped[int] = mapped_column(ForeignKey("git_commit.id"), index=True)  # compare's sides
     blob_sha256: Mapped[str] = mapped_column(ForeignKey("blob.sha256"))
     run_key: Mapped[str] = mapped_column(String(64))
     parameters_digest: Mapped[str] = mapped_column(String(64))
