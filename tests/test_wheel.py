@@ -116,7 +116,10 @@ def test_the_plain_wheel_uploads_to_a_results_service(installed, real_run, tmp_p
                               "m = pathlib.Path(s.__file__).parent / 'migrations'; "
                               "print((m / 'env.py').is_file(), len(list((m / 'versions').glob('0*.py'))))"],
                              capture_output=True, text=True)
-    assert shipped.stdout.split() == ["True", "1"], shipped.stderr
+    from sphbench.service.schema import MIGRATIONS
+
+    revisions = len(list((MIGRATIONS / "versions").glob("0*.py")))  # every revision of the checkout
+    assert revisions >= 3 and shipped.stdout.split() == ["True", str(revisions)], shipped.stderr
     clone(real_run, tmp_path / "r")
     server = Server(f"sqlite:///{tmp_path / 'service.db'}")
     try:
