@@ -18,7 +18,6 @@ import threading
 import time
 import urllib.request
 
-import pytest
 
 from service_bulk import fill
 from service_support import Program, Server, db_url, file_variants, postgres, real_run  # noqa: F401  (fixtures)
