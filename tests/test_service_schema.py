@@ -31,9 +31,51 @@ def test_the_migrations_build_the_schema_the_model_describes(db_url):
     assert schema.current(eng) is None
     schema.upgrade(eng)
     schema.upgrade(eng)  # at every start: a second time changes nothing
-    assert schema.current(eng) == "0001"
+    assert schema.current(eng) == "0003"
     with eng.connect() as conn:
         assert compare_metadata(MigrationContext.configure(conn), Base.metadata) == []
+    eng.dispose()
+
+
+def _row(conn, table: str, **values) -> None:
+    from sqlalchemy import text
+
+    names = ", ".join(f'"{k}"' for k in values)  # the test's own column names; the values are bound
+    conn.execute(text(f"INSERT INTO {table} ({names}) VALUES ({', '.join(':' + k for k in values)})"), values)
+
+
+def test_a_database_at_0001_upgrades_keeping_its_runs_and_then_takes_reruns_of_a_run_key(db_url):
+    from sqlalchemy import text
+    from sqlalchemy.exc import IntegrityError
+
+    eng = schema.engine(db_url)
+    schema.upgrade(eng, "0001")
+    when = "2026-12-25 00:00:00+00:00"
+    run = dict(project_id=1, case="hydrostatic", solver_id=1, machine_id=1, branch_id=1, commit_id=1,
+               blob_sha256="a" * 64, run_key="abcd1234", parameters_digest="ef01", overrides="", label="hydrostatic",
+               status="completed", run_created="", created=when)
+    with eng.begin() as conn:
+        _row(conn, "project", id=1, name="p", private=False)
+        _row(conn, "solver", id=1, name="reference", version="1", identity="1")
+        _row(conn, "machine", id=1, name="m", description="")
+        _row(conn, "branch", id=1, project_id=1, name="main")
+        _row(conn, "git_commit", id=1, project_id=1, hash="abcdef12", date="")
+        for sha in ("a" * 64, "b" * 64):
+            _row(conn, "blob", sha256=sha, size=3, data=b"abc")
+        _row(conn, "run", id=1, **run)
+        _row(conn, "metric", run_id=1, name="pressure_rel_l2", value=0.02)
+    with pytest.raises(IntegrityError), eng.begin() as conn:  # 0001: one run per run key
+        _row(conn, "run", **{**run, "blob_sha256": "b" * 64})
+    schema.upgrade(eng)
+    assert schema.current(eng) == "0003"
+    with eng.begin() as conn:
+        assert conn.execute(text("SELECT id, run_key, blob_sha256 FROM run")).all() == [(1, "abcd1234", "a" * 64)]
+        assert conn.execute(text("SELECT value FROM metric WHERE run_id = 1")).scalar_one() == 0.02
+        _row(conn, "run", **{**run, "blob_sha256": "b" * 64})  # a rerun of the same inputs: another sample
+    with pytest.raises(IntegrityError), eng.begin() as conn:  # the same file twice: refused
+        _row(conn, "run", **{**run, "run_key": "ffff0000"})
+    with eng.connect() as conn:
+        assert conn.execute(text("SELECT count(*) FROM run")).scalar_one() == 2
     eng.dispose()
 
 
@@ -89,3 +131,28 @@ def test_the_server_program_starts_on_an_empty_folder_and_stops_on_sigterm(tmp_p
     taken = subprocess.run([str(PROGRAM), "server", "--data", str(data), "--thresholds", str(tmp_path / "none.toml")],
                            capture_output=True, text=True, timeout=120)
     assert taken.returncode == 2 and "--thresholds" in taken.stderr
+
+
+def test_the_index_query_reads_the_covering_index_and_sorts_only_its_groups(tmp_path):
+    """On SQLite (the default database) the latest run per branch, case, machine and solver is
+    found from ``ix_run_latest`` alone: without it every run's row is read and sorted."""
+    from sqlalchemy import text
+    from sqlalchemy.orm import Session
+
+    from service_bulk import fill
+    from sphbench.service import queries
+
+    eng = schema.engine(f"sqlite:///{tmp_path / 's.db'}")
+    schema.upgrade(eng)
+    fill(eng, 3000)
+    sql = str(queries.latest_ids(1).compile(eng, compile_kwargs={"literal_binds": True}))
+    with eng.connect() as conn:
+        conn.exec_driver_sql("ANALYZE")
+        plan = " | ".join(row[3] for row in conn.execute(text("EXPLAIN QUERY PLAN " + sql)))
+        newest = {tuple(r) for r in conn.execute(text(
+            'SELECT max(run.id) FROM run JOIN solver ON run.solver_id = solver.id '
+            'GROUP BY run.branch_id, run."case", run.machine_id, solver.name'))}
+    assert "COVERING INDEX ix_run_latest" in plan and plan.count("TEMP B-TREE") == 1, plan
+    with Session(eng) as session:
+        assert {(r.id,) for r in queries.latest(session, 1)} == newest  # the same runs as the plain grouping
+    eng.dispose()

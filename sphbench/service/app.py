@@ -9,9 +9,16 @@ dashboard pages.
          200 {"status": "already stored", ...}; 400/401/413 {"error": "one line"}
     GET /api/v1/projects
     GET /api/v1/projects/{project}/runs?case=&solver=&branch=&page=&per_page=
-    GET /api/v1/projects/{project}/runs/{run_key}/results.nc
+    GET /api/v1/projects/{project}/runs/{run_id}   /runs/{run_id}/results.nc
     GET /api/v1/projects/{project}/alerts?page=&per_page=
-    GET /  /projects/{project}  /projects/{project}/alerts     HTML
+    GET /api/v1/projects/{project}/latest?page=&per_page=          the index's runs
+    GET /api/v1/projects/{project}/cases/{case}?page=&per_page=    a case's points over commits
+    GET /api/v1/projects/{project}/compare?a=&b=&by=branch|commit&tolerance=&max_slowdown=&page=
+    GET /api/v1/openapi.json
+    GET /  /projects/{project}  /projects/{project}/cases/{case}  /projects/{project}/compare
+        /projects/{project}/alerts     HTML
+
+An error is one line: {"error": ...} under /api/, a one-line HTML page elsewhere.
 
 Reads are public unless the project is private; then they need a token of the project.
 The database work runs in Starlette's thread pool (SQLAlchemy's sessions are synchronous).
@@ -20,16 +27,18 @@ The database work runs in Starlette's thread pool (SQLAlchemy's sessions are syn
 from __future__ import annotations
 
 import re
+from urllib.parse import quote
 
 from sqlalchemy import Engine, func, select
 from sqlalchemy.orm import Session, joinedload, selectinload
 from starlette.applications import Starlette
 from starlette.concurrency import run_in_threadpool
+from starlette.exceptions import HTTPException
 from starlette.requests import Request
 from starlette.responses import HTMLResponse, JSONResponse, Response
 from starlette.routing import Route
 
-from . import ingest, pages, tokens, validate
+from . import ingest, openapi, pages, queries, tokens, validate, views
 from .model import Alert, Blob, Branch, Project, Run, Solver
 from .thresholds import Thresholds
 
@@ -37,8 +46,16 @@ PER_PAGE, MAX_PER_PAGE = 50, 500
 BEARER = re.compile(r"Bearer\s+(\S+)", re.IGNORECASE)
 
 
-def error(status: int, message: str) -> JSONResponse:
+def error(status: int, message: str, request: Request | None = None) -> Response:
+    """JSON for the API (and uploads); an HTML page for a browser's path."""
+    if request is not None and not request.url.path.startswith("/api/"):
+        return HTMLResponse(pages.error(status, message), status_code=status)
     return JSONResponse({"error": message}, status_code=status)
+
+
+async def _http_error(request: Request, exc: HTTPException) -> Response:
+    """Starlette's own errors (no such route, a method not allowed) in the same two forms."""
+    return error(exc.status_code, exc.detail if isinstance(exc.detail, str) else "error", request)
 
 
 def _secret(request: Request) -> str | None:
@@ -47,18 +64,11 @@ def _secret(request: Request) -> str | None:
 
 
 def _paging(request: Request) -> tuple[int, int]:
-    try:
-        page = int(request.query_params.get("page", 1))
-        per_page = int(request.query_params.get("per_page", PER_PAGE))
-    except ValueError:
-        raise validate.Refused("page and per_page must be whole numbers") from None
-    if page < 1 or not 1 <= per_page <= MAX_PER_PAGE:
-        raise validate.Refused(f"page from 1, per_page from 1 to {MAX_PER_PAGE}")
-    return page, per_page
+    return views.paging(request, PER_PAGE, MAX_PER_PAGE)
 
 
 def run_json(run: Run, project: str) -> dict:
-    return {"run_key": run.run_key, "case": run.case, "label": run.label, "solver": run.solver.name,
+    return {"id": run.id, "run_key": run.run_key, "sha256": run.blob_sha256, "case": run.case, "label": run.label, "solver": run.solver.name,
             "solver_identity": run.solver.identity,
             "machine": run.machine.name, "branch": run.branch.name, "commit": run.commit.hash,
             "commit_date": run.commit.date, "parameters_digest": run.parameters_digest, "overrides": run.overrides,
@@ -67,11 +77,13 @@ def run_json(run: Run, project: str) -> dict:
             "metrics": {m.name: m.value for m in run.metrics},
             "verdicts": [{"metric": v.metric, "value": v.value, "passed": v.passed, "bound": v.bound,
                           "source": v.source, "reported": v.reported, "overridden": v.overridden} for v in run.verdicts],
-            "results": f"/api/v1/projects/{project}/runs/{run.run_key}/results.nc"}
+            "url": f"/api/v1/projects/{quote(project, safe='')}/runs/{run.id}",
+            "results": f"/api/v1/projects/{quote(project, safe='')}/runs/{run.id}/results.nc"}
 
 
-RUN_LOADS = (joinedload(Run.solver), joinedload(Run.machine), joinedload(Run.branch), joinedload(Run.commit),
-             selectinload(Run.metrics), selectinload(Run.verdicts))
+NAMES = (joinedload(Run.solver), joinedload(Run.machine), joinedload(Run.branch), joinedload(Run.commit))
+RUN_LOADS = (*NAMES, selectinload(Run.metrics), selectinload(Run.verdicts))
+INDEX_LOADS = (*NAMES, selectinload(Run.verdicts))  # the index shows verdicts, not metrics
 
 
 def create_app(engine: Engine, thresholds: Thresholds | None = None, max_bytes: int = validate.MAX_BYTES) -> Starlette:
@@ -92,11 +104,13 @@ def create_app(engine: Engine, thresholds: Thresholds | None = None, max_bytes: 
             with Session(engine) as session:
                 project = readable(session, request) if "project" in request.path_params else None
                 if "project" in request.path_params and project is None:
-                    return error(404, f"no project {request.path_params['project']!r}")
+                    return error(404, f"no project {request.path_params['project']!r}", request)
                 try:
                     return view(session, request, project)
                 except validate.Refused as e:
-                    return error(400, str(e))
+                    return error(400, str(e), request)
+                except LookupError as e:  # a view's "no such ..."
+                    return error(404, str(e.args[0]), request)
         return endpoint
 
     async def upload(request: Request) -> Response:
@@ -104,9 +118,8 @@ def create_app(engine: Engine, thresholds: Thresholds | None = None, max_bytes: 
         secret = _secret(request)
 
         def authorised() -> int | None:
-            with Session(engine) as session:
-                project = tokens.project(session, name)
-                return project.id if project is not None and tokens.check(session, name, secret) else None
+            with engine.connect() as conn:
+                return tokens.writable(conn, name, secret)
 
         project_id = await run_in_threadpool(authorised)
         if project_id is None:
@@ -120,12 +133,16 @@ def create_app(engine: Engine, thresholds: Thresholds | None = None, max_bytes: 
             if len(body) > max_bytes:
                 return error(413, f"more than {max_bytes} bytes")
         h = request.headers
+
+        def ingested():  # validation and storing in one trip to the thread pool
+            sample = validate.parse(bytes(body), h.get("x-sphbench-branch", ""), h.get("x-sphbench-commit", ""),
+                                    h.get("x-sphbench-commit-date", ""))
+            return sample, ingest.store(engine, project_id, name, sample, thresholds)
+
         try:
-            sample = await run_in_threadpool(validate.parse, bytes(body), h.get("x-sphbench-branch", ""),
-                                             h.get("x-sphbench-commit", ""), h.get("x-sphbench-commit-date", ""))
+            sample, stored = await run_in_threadpool(ingested)
         except validate.Refused as e:
             return error(400, str(e))
-        stored = await run_in_threadpool(ingest.store, engine, project_id, sample, thresholds)
         return JSONResponse({"status": stored.status, "run_id": stored.run_id, "run_key": sample.attrs["run_key"],
                              "case": sample.attrs["case"], "solver": sample.attrs["solver"], "alerts": stored.alerts},
                             status_code=201 if stored.status == "stored" else 200)
@@ -154,11 +171,20 @@ def create_app(engine: Engine, thresholds: Thresholds | None = None, max_bytes: 
         return JSONResponse({"page": page, "per_page": per_page, "total": total,
                              "runs": [run_json(r, project.name) for r in runs]})
 
-    def api_results(session, request, project):
-        run = session.scalar(select(Run).where(Run.project_id == project.id,
-                                               Run.run_key == request.path_params["run_key"]))
+    def _run(session, request, project) -> Run | None:
+        return session.scalar(select(Run).where(Run.project_id == project.id, Run.id == request.path_params["run_id"])
+                              .options(*RUN_LOADS))
+
+    def api_run(session, request, project):
+        run = _run(session, request, project)
         if run is None:
-            return error(404, "no such run")
+            raise LookupError("no such run")
+        return JSONResponse(run_json(run, project.name))
+
+    def api_results(session, request, project):
+        run = _run(session, request, project)
+        if run is None:
+            raise LookupError("no such run")
         blob = session.get(Blob, run.blob_sha256)
         return Response(blob.data, media_type="application/x-netcdf",
                         headers={"Content-Disposition": f'attachment; filename="{run.run_key}.nc"'})
@@ -181,10 +207,7 @@ def create_app(engine: Engine, thresholds: Thresholds | None = None, max_bytes: 
         return HTMLResponse(pages.projects(_public_projects(session)))
 
     def page_index(session, request, project):
-        latest = (select(func.max(Run.id)).join(Solver, Run.solver_id == Solver.id)
-                  .where(Run.project_id == project.id)
-                  .group_by(Run.branch_id, Run.case, Solver.name, Run.machine_id))
-        runs = list(session.scalars(select(Run).where(Run.id.in_(latest)).options(*RUN_LOADS)))
+        runs = queries.latest(session, project.id, INDEX_LOADS)
         n_alerts = session.scalar(select(func.count(Alert.id)).where(Alert.project_id == project.id))
         return HTMLResponse(pages.index(project.name, runs, n_alerts))
 
@@ -193,13 +216,23 @@ def create_app(engine: Engine, thresholds: Thresholds | None = None, max_bytes: 
         total, rows = _alerts(session, project, page, per_page)
         return HTMLResponse(pages.alerts(project.name, rows, page, page * per_page < total))
 
-    return Starlette(routes=[
+    routes = [
         Route("/api/v1/projects/{project}/runs", upload, methods=["POST"]),
         Route("/api/v1/projects", reading(api_projects)),
         Route("/api/v1/projects/{project}/runs", reading(api_runs), methods=["GET"]),
-        Route("/api/v1/projects/{project}/runs/{run_key}/results.nc", reading(api_results)),
+        Route("/api/v1/projects/{project}/runs/{run_id:int}", reading(api_run)),
+        Route("/api/v1/projects/{project}/runs/{run_id:int}/results.nc", reading(api_results)),
         Route("/api/v1/projects/{project}/alerts", reading(api_alerts)),
         Route("/", reading(page_projects)),
         Route("/projects/{project}", reading(page_index)),
         Route("/projects/{project}/alerts", reading(page_alerts)),
-    ])
+        Route("/api/v1/projects/{project}/latest", reading(views.api_latest(INDEX_LOADS, run_json, PER_PAGE,
+                                                                             MAX_PER_PAGE))),
+        Route("/api/v1/projects/{project}/cases/{case}", reading(views.api_case(RUN_LOADS))),
+        Route("/projects/{project}/cases/{case}", reading(views.page_case(RUN_LOADS))),
+        Route("/api/v1/projects/{project}/compare", reading(views.api_compare(RUN_LOADS, PER_PAGE, MAX_PER_PAGE))),
+        Route("/projects/{project}/compare", reading(views.page_compare(RUN_LOADS))),
+    ]
+    schema = openapi.schema(routes)
+    routes.append(Route("/api/v1/openapi.json", lambda request: JSONResponse(schema)))
+    return Starlette(routes=routes, exception_handlers={HTTPException: _http_error})
