@@ -168,6 +168,7 @@ class Entry:
     reach_stepping: dict[str, Reach] = field(default_factory=dict)
     orders: dict[str, float] = field(default_factory=dict)  # observed order of each metric bounded above
     reported: tuple = ()  # metrics whose gates are reported only
+    gates: dict | None = None  # the metric gates judged (entry_from_runs); None: the case file's
 
     @property
     def stable(self) -> bool:
@@ -238,7 +239,8 @@ class Entry:
         if finest is None:
             return {}
         metrics = finest.metrics if finest.status == "completed" else {}
-        return {g.metric: g.passed for g in evaluate(case_mod.load(self.case)["gates"], metrics)}
+        gates = self.gates if self.gates is not None else case_mod.load(self.case)["gates"]
+        return {g.metric: g.passed for g in evaluate(gates, metrics)}
 
 
 def _median(values) -> float:
@@ -260,14 +262,16 @@ def median_runs(repetitions: list[list[SweepRun]]) -> list[SweepRun]:
     return out
 
 
-def entry_from_runs(case: str, label: str, runs: list[SweepRun]) -> Entry:
-    """An Entry from a contender's runs of ``case`` (any order)."""
+def entry_from_runs(case: str, label: str, runs: list[SweepRun], gates: dict | None = None) -> Entry:
+    """An Entry from a contender's runs of ``case`` (any order), judged by ``gates`` (a case's
+    ``[gates]`` table; by default the case file's: the results service passes the bounds stored
+    with the runs' verdicts, since an uploaded case need not exist where the server runs)."""
     runs = sorted(runs, key=lambda r: r.overrides.get(SPACING_KEY, 0))
     refusals = [r.status for r in runs if r.status.startswith("refused")]
     if refusals and len(refusals) == len(runs):
         return Entry(case, label, runs, refused=refusals[0].removeprefix("refused: "))
-    gates = metric_gates(case_mod.load(case)["gates"])
-    entry = Entry(case, label, runs, reported=tuple(m for m, s in gates.items() if s.get("reported")))
+    gates = metric_gates(case_mod.load(case)["gates"] if gates is None else gates)
+    entry = Entry(case, label, runs, reported=tuple(m for m, s in gates.items() if s.get("reported")), gates=gates)
     walls = [r.wall_time_s for r in runs]
     stepping = [r.cost.get("stepping_s", math.nan) for r in runs]
     timed = any(math.isfinite(t) and t > 0 for t in stepping)

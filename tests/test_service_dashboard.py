@@ -90,7 +90,7 @@ def test_the_openapi_schema_lists_every_api_route(server):
     app = create_app(server.engine)
     served = json.loads(fetch(f"{server.url}/api/v1/openapi.json")[2])
     listed = {(m, p) for p, ops in served["paths"].items() for m in ops}
-    assert listed == openapi.api_operations(app.routes) and len(listed) == 10
+    assert listed == openapi.api_operations(app.routes) and len(listed) == 11
     assert served["openapi"].startswith("3.1") and all(op["summary"] for ops in served["paths"].values()
                                                        for op in ops.values())
 

@@ -14,9 +14,10 @@ dashboard pages.
     GET /api/v1/projects/{project}/latest?page=&per_page=          the index's runs
     GET /api/v1/projects/{project}/cases/{case}?page=&per_page=    a case's points over commits
     GET /api/v1/projects/{project}/compare?a=&b=&by=branch|commit&tolerance=&max_slowdown=&page=
+    GET /api/v1/projects/{project}/scoreboard?branch=&machine=&commit=&page=&per_page=
     GET /api/v1/openapi.json
     GET /  /projects/{project}  /projects/{project}/cases/{case}  /projects/{project}/compare
-        /projects/{project}/alerts     HTML
+        /projects/{project}/scoreboard  /projects/{project}/alerts     HTML
 
 An error is one line: {"error": ...} under /api/, a one-line HTML page elsewhere.
 
@@ -232,6 +233,9 @@ def create_app(engine: Engine, thresholds: Thresholds | None = None, max_bytes: 
         Route("/projects/{project}/cases/{case}", reading(views.page_case(RUN_LOADS))),
         Route("/api/v1/projects/{project}/compare", reading(views.api_compare(RUN_LOADS, PER_PAGE, MAX_PER_PAGE))),
         Route("/projects/{project}/compare", reading(views.page_compare(RUN_LOADS))),
+        Route("/api/v1/projects/{project}/scoreboard",
+              reading(views.api_scoreboard(RUN_LOADS, PER_PAGE, MAX_PER_PAGE))),
+        Route("/projects/{project}/scoreboard", reading(views.page_scoreboard(RUN_LOADS))),
     ]
     schema = openapi.schema(routes)
     routes.append(Route("/api/v1/openapi.json", lambda request: JSONResponse(schema)))

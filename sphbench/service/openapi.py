@@ -44,6 +44,11 @@ OPERATIONS = {
     ("get", "/api/v1/projects/{project}/compare"): (
         "Two branches (by=branch) or two commit prefixes (by=commit) judged as `sphbench compare` does.",
         [*_query("a", "b", "by", "tolerance", "max_slowdown"), *PAGE], {"400": ERROR, "404": ERROR}),
+    ("get", "/api/v1/projects/{project}/scoreboard"): (
+        "The scoreboard of one branch and machine at one commit (default: main, the machine of its newest run, the "
+        "newest commit with runs there): per case and solver with runs at two or more resolutions, the wall time to "
+        "each gated metric's bound and to pass, as `sphbench scoreboard --json` gives them.",
+        [*_query("branch", "machine", "commit"), *PAGE], {"400": ERROR, "404": ERROR}),
     ("get", "/api/v1/openapi.json"): ("This schema.", [], {}),
 }
 CONVERTER = re.compile(r"\{(\w+):\w+\}")   # Starlette's {run_id:int} is OpenAPI's {run_id}

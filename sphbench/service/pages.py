@@ -11,6 +11,7 @@ from html import escape
 from urllib.parse import quote
 
 from . import svg
+from .board import SPACING_KEY
 from .model import Alert, Run
 
 STYLE = """body{font:14px/1.4 system-ui,sans-serif;margin:1.5em;color:#222}table{border-collapse:collapse;margin:.5em 0 1.5em}
@@ -27,7 +28,8 @@ def page(title: str, body: str, nav: str = "") -> str:
 def _nav(project: str) -> str:
     p = quote(project, safe="")
     return (f'<a href="/">projects</a><a href="/projects/{p}">{escape(project)}</a>'
-            f'<a href="/projects/{p}/compare">compare</a><a href="/projects/{p}/alerts">alerts</a>')
+            f'<a href="/projects/{p}/compare">compare</a><a href="/projects/{p}/scoreboard">scoreboard</a>'
+            f'<a href="/projects/{p}/alerts">alerts</a>')
 
 
 def _case_href(project: str, case: str) -> str:
@@ -89,9 +91,10 @@ def index(project: str, latest: list[Run], alerts_count: int) -> str:
                 tds.append(f'<td class="{css}" title="{escape(r.label)}, run {escape(r.run_key)}">{escape(words)}<br>'
                            f"<small>{escape(r.commit.hash[:10])} {escape(r.commit.date[:10])}</small></td>")
             rows.append(f'<tr><th><a href="{_case_href(project, case)}">{escape(case)}</a></th>{"".join(tds)}</tr>')
+        p, b = quote(project, safe=""), quote(branch, safe="")
         versus = "" if branch == "main" or "main" not in by_branch else (
-            f' <small><a href="/projects/{quote(project, safe="")}/compare?a=main&amp;b={quote(branch, safe="")}">'
-            f"compare with main</a></small>")
+            f' <small><a href="/projects/{p}/compare?a=main&amp;b={b}">compare with main</a></small>')
+        versus += f' <small><a href="/projects/{p}/scoreboard?branch={b}">scoreboard</a></small>'
         parts.append(f"<h2>branch {escape(branch)}{versus}</h2><table><tr><th>case</th>{head}</tr>{''.join(rows)}"
                      "</table>")
     if not latest:
@@ -158,3 +161,56 @@ def compare(project: str, a: str, b: str, by: str, comparisons, tolerance: float
                  else "<p>Nothing to compare: no case, solver and parameters on both sides.</p>")
     title = f"{project}: {by} {a} against {b}"
     return page(title, "".join(parts), _nav(project))
+
+
+def scoreboard(project: str, bd, figures) -> str:
+    """``bd``: a ``board.Board``; ``figures(bd, case)``: its SVGs of the case. The matrix (a row
+    per contender, a column per case: the time to pass, or why there is none), then per case
+    the times to each bound and the error-cost figures."""
+    p = quote(project, safe="")
+    query = f"branch={quote(bd.branch, safe='')}&amp;machine={quote(bd.machine, safe='')}&amp;commit={bd.commit}"
+    form = (f'<form method="get" action="/projects/{p}/scoreboard">branch <input name="branch" value="{escape(bd.branch)}"> '
+            f'machine <input name="machine" value="{escape(bd.machine)}"> commit <input name="commit" '
+            f'value="{escape(bd.commit[:12])}"> <button>show</button></form>')
+    parts = [form, f"<p>The runs of branch {escape(bd.branch)} on {escape(bd.machine)} at commit "
+                   f"{escape(bd.commit[:10])} {escape(bd.commit_date[:10])}: the wall time each solver takes to pass "
+                   "every gated metric of each case, interpolated along its runs at different resolutions as "
+                   "<code>sphbench scoreboard</code> does (the bounds as the runs stored them); 'not reached' when "
+                   f'its finest run fails a gate (<a href="/api/v1/projects/{p}/scoreboard?{query}">as JSON</a>).</p>']
+    if bd.unplaced:
+        parts.append(f"<p>{_count(bd.unplaced, 'run')} left out: no resolution stored.</p>")
+    by = {(e.contender, e.case): e for e in bd.entries}
+    css = {"pass": "pass", "fail": "fail", "refused": "none", "no gate": "none"}
+    head = "".join(f'<th><a href="#{escape(c)}">{escape(c)}</a></th>' for c in bd.cases)
+    rows = []
+    for s in bd.contenders():
+        cells = []
+        for c in bd.cases:
+            e = by.get((s, c))
+            if e is not None:
+                kind, text = e.headline()  # a pass says its time; the others say why in words
+                cells.append(f'<td class="{css.get(kind, "status")}">{escape("pass: " + text if kind == "pass" else text)}'
+                             "</td>")
+            elif (c, s) in bd.single:
+                cells.append(f'<td class="none">one resolution ({bd.single[c, s]} across): no curve</td>')
+            else:
+                cells.append('<td class="none">not run</td>')
+        rows.append(f"<tr><th>{escape(s)}</th>{''.join(cells)}</tr>")
+    parts.append(f"<table><tr><th>solver</th>{head}</tr>{''.join(rows)}</table>" if rows else "<p>No run here.</p>")
+    for c in bd.cases:
+        parts.append(f'<h2 id="{escape(c)}"><a href="{_case_href(project, c)}">{escape(c)}</a></h2>')
+        entries = [e for e in bd.entries if e.case == c]
+        if not entries:
+            parts.append("<p>No solver has runs of this case at two or more resolutions here: no error-cost "
+                         "curve.</p>")
+            continue
+        gates = sorted({m for e in entries for m in e.reach})
+        head = "".join(f"<th>{escape(m)}{' (reported)' if any(m in e.reported for e in entries) else ''}</th>"
+                       for m in gates)
+        body = "".join(f"<tr><td>{escape(e.contender)}</td><td>{', '.join(str(r.overrides[SPACING_KEY]) for r in e.runs)}"
+                       f"</td>{''.join(f'<td>{escape(e.reach[m].text()) if m in e.reach else chr(45)}</td>' for m in gates)}"
+                       f"<td><b>{escape(e.time_to_pass.text())}</b></td></tr>" for e in entries)
+        parts.append(f"<table><tr><th>solver</th><th>particles across</th>{head}<th>time to pass</th></tr>{body}"
+                     "</table><p><small>Wall time to reach each bound. Dashed red: the bound.</small></p>")
+        parts.extend(f"<figure>{figure}</figure>" for figure in figures(bd, c))
+    return page(f"{project}: scoreboard", "".join(parts), _nav(project))

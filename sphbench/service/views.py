@@ -1,4 +1,4 @@
-"""The dashboard's views beyond the index: a case's history and a comparison, each as an HTML
+"""The dashboard's views beyond the index: a case's history, a comparison and the scoreboard, each as an HTML
 page and as JSON under /api/v1/ (the same query, paginated), and the index's latest runs as
 JSON. Each takes (session, request, project) as ``app.reading`` hands them over."""
 
@@ -9,7 +9,7 @@ import math
 from sqlalchemy import func, select
 from starlette.responses import HTMLResponse, JSONResponse
 
-from . import comparing, pages, queries, series
+from . import board, comparing, pages, queries, series
 from .model import Run
 from .validate import NAME, Refused
 
@@ -107,4 +107,30 @@ def api_latest(loads, run_json, per_page_default: int, most: int):
                                .order_by(Run.id).offset((page - 1) * per_page).limit(per_page))
         return JSONResponse({"page": page, "per_page": per_page, "total": total,
                              "runs": [run_json(r, project.name) for r in runs]})
+    return view
+
+
+def _board(session, request, project, loads):
+    qp = request.query_params
+    return board.board(session, project.id, project.name, qp.get("branch", ""), qp.get("machine", ""),
+                       qp.get("commit", ""), loads)
+
+
+def page_scoreboard(loads):
+    def view(session, request, project):
+        return HTMLResponse(pages.scoreboard(project.name, _board(session, request, project, loads), board.figures))
+    return view
+
+
+def api_scoreboard(loads, per_page_default: int, most: int):
+    def view(session, request, project):
+        page, per_page = paging(request, per_page_default, most)
+        bd = _board(session, request, project, loads)
+        shown = bd.entries[(page - 1) * per_page:page * per_page]
+        return JSONResponse({"branch": bd.branch, "machine": bd.machine, "commit": bd.commit,
+                             "commit_date": bd.commit_date, "cases": bd.cases,
+                             "one_resolution": [{"case": c, "solver": s, "particles_across": n}
+                                                for (c, s), n in sorted(bd.single.items())],
+                             "unplaced_runs": bd.unplaced, "page": page, "per_page": per_page,
+                             "total": len(bd.entries), "entries": [board.entry_json(e, bd.links) for e in shown]})
     return view
