@@ -2,8 +2,11 @@
 latest verdict per case, solver and machine on each branch, in colour and in words) and, after
 an upload that made a metric worse, the alert on the alerts page, which is linked from the
 index; the case page (a figure per gated metric and the stepping time) and the comparison of
-two branches, both reached by links from the index. Every page answers 200 and fetches nothing
+two branches, both reached by links from the index; the scoreboard, once a second resolution
+is stored, with its error-cost figures. Every page answers 200 and fetches nothing
 from elsewhere."""
+
+import xarray as xr
 
 from service_support import Server, clone, real_run  # noqa: F401  (a fixture)
 from sphbench.service import client
@@ -27,7 +30,7 @@ def test_the_dashboard_shows_verdicts_and_an_alert_in_chromium(real_run, tmp_pat
         link.click()
         assert browser.title == "demo: latest verdicts"
         headings = [h.text for h in browser.find_elements("css selector", "h2")]
-        assert headings == ["branch feature compare with main", "branch main"]
+        assert headings == ["branch feature compare with main scoreboard", "branch main scoreboard"]
         cells = browser.find_elements("css selector", "td.fail")
         assert len(cells) == 2 and all(c.text.startswith("FAIL") for c in cells)
         colour = cells[0].value_of_css_property("background-color")
@@ -54,5 +57,20 @@ def test_the_dashboard_shows_verdicts_and_an_alert_in_chromium(real_run, tmp_pat
         figures = browser.find_elements("css selector", "svg")
         assert len(figures) >= 2 and all(f.size["width"] > 300 for f in figures)
         assert browser.find_elements("css selector", "svg a circle")  # the points, each a link to its run
+
+        # the same column at a second resolution (its overrides say 20 across): an error-cost curve
+        with xr.open_dataset(real_run) as ds:
+            finer = ds.attrs["overrides"].replace("particles_across\" = 10", "particles_across\" = 20")
+        assert "= 20" in finer
+        data = clone(real_run, tmp_path / "d", scale={"pressure_rel_l2": 0.5}, attrs={"overrides": finer}).read_bytes()
+        assert client.post(server.url, "demo", token, data, "main", "abcdef12").kind == "stored"
+        browser.get(server.url + "/projects/demo")
+        browser.find_elements("link text", "scoreboard")[0].click()
+        assert browser.title == "demo: scoreboard" and _status(browser) == 200
+        assert browser.find_element("css selector", "table").text.startswith("solver hydrostatic")
+        figures = browser.find_elements("css selector", "svg")
+        assert figures and all(f.size["width"] > 300 for f in figures)
+        assert browser.execute_script("return performance.getEntriesByType('resource').length") == 0
+        browser.save_screenshot(str(tmp_path / "scoreboard.png"))
     finally:
         server.stop()
