@@ -89,6 +89,9 @@ INDEX_LOADS = (*NAMES, selectinload(Run.verdicts))  # the index shows verdicts, 
 
 def create_app(engine: Engine, thresholds: Thresholds | None = None, max_bytes: int = validate.MAX_BYTES) -> Starlette:
     thresholds = thresholds or Thresholds({})
+    # the token check before an upload is one read: on PostgreSQL outside a transaction, which
+    # spares the BEGIN and ROLLBACK trips around it
+    checker = engine.execution_options(isolation_level="AUTOCOMMIT") if engine.dialect.name == "postgresql" else engine
 
     def readable(session: Session, request: Request) -> Project | None:
         """The project of the path, when it exists and the request may read it."""
@@ -119,7 +122,7 @@ def create_app(engine: Engine, thresholds: Thresholds | None = None, max_bytes: 
         secret = _secret(request)
 
         def authorised() -> int | None:
-            with engine.connect() as conn:
+            with checker.connect() as conn:
                 return tokens.writable(conn, name, secret)
 
         project_id = await run_in_threadpool(authorised)

@@ -13,7 +13,9 @@ the other created.
 The statements are SQLAlchemy Core, built once, on a Connection: building ORM statements and
 flushing a unit of work took about 12 of the 15 ms an upload spent in the database. The ids
 of solvers, machines, branches and commits are remembered once their transaction committed
-(such rows are never deleted), so a repeated upload looks none of them up.
+(such rows are never deleted), so a repeated upload looks none of them up. On PostgreSQL
+each statement is a round trip: the run, its metrics and its verdicts go in one
+(``INSERT_ALL``), and the run and file lookups are one (``FIND``).
 """
 
 from __future__ import annotations
@@ -23,7 +25,8 @@ import time
 from dataclasses import dataclass, field
 from datetime import datetime
 
-from sqlalchemy import Connection, Engine, bindparam, insert, select, update
+from sqlalchemy import (ARRAY, Connection, Engine, String, Text, bindparam, cast, func, insert, select, true,
+                        update)
 from sqlalchemy.exc import IntegrityError, OperationalError
 
 from . import thresholds as thresholds_mod
@@ -33,10 +36,33 @@ from .validate import Sample
 
 TRIES = 8
 RUN, METRIC, VERDICT, ALERT, BLOB = (m.__table__ for m in (Run, Metric, Verdict, Alert, Blob))
-FIND_RUN = select(Run.id).where(Run.project_id == bindparam("project"), Run.blob_sha256 == bindparam("sha"))
-FIND_BLOB = select(Blob.sha256).where(Blob.sha256 == bindparam("sha"))
+# the run of this file in the project, and whether the file is stored (by any project), in one trip
+FIND = select(select(Run.id).where(Run.project_id == bindparam("project"), Run.blob_sha256 == bindparam("sha"))
+              .scalar_subquery(), select(Blob.sha256).where(Blob.sha256 == bindparam("sha")).scalar_subquery())
 ALERTS_OF = select(ALERT).where(ALERT.c.run_id == bindparam("run")).order_by(ALERT.c.id)
 INSERT_RUN = insert(RUN).returning(RUN.c.id)
+RUN_COLUMNS = [c.name for c in RUN.c if c.name != "id"]
+METRIC_COLUMNS = ("name", "value")
+VERDICT_COLUMNS = ("metric", "value", "passed", "bound", "source", "reported", "overridden")
+
+
+def _insert_all():
+    """PostgreSQL: the run, its metrics and its verdicts in one statement (data-modifying CTEs
+    over ``unnest`` of one array per column), for one trip instead of three."""
+    r = insert(RUN).values({c: bindparam(c) for c in RUN_COLUMNS}).returning(RUN.c.id).cte("r")
+
+    def rows(table, names, prefix):
+        # text[] for the strings: a cast to varchar(n)[] would cut a longer value silently
+        arrays = [cast(bindparam(f"{prefix}{n}"), ARRAY(Text() if isinstance(table.c[n].type, String) else table.c[n].type))
+                  for n in names]
+        src = func.unnest(*arrays).table_valued(*names).render_derived(name=f"{prefix}src")
+        return (insert(table).from_select(["run_id", *names], select(r.c.id, *(src.c[n] for n in names))
+                                          .select_from(r).join(src, true())).cte(f"{prefix}ins"))
+
+    return select(r.c.id).add_cte(rows(METRIC, METRIC_COLUMNS, "m_"), rows(VERDICT, VERDICT_COLUMNS, "v_"))
+
+
+INSERT_ALL = _insert_all()
 
 
 @dataclass
@@ -92,7 +118,7 @@ def _row(conn: Connection, table, key: dict, extra: dict, cache: _Ids, found: di
 def _store(conn: Connection, project_id: int, project: str, s: Sample, thresholds, cache: _Ids) -> tuple[Stored, dict]:
     a = s.attrs
     found: dict = {}
-    existing = conn.execute(FIND_RUN, {"project": project_id, "sha": s.sha256}).scalar()
+    existing, blob = conn.execute(FIND, {"project": project_id, "sha": s.sha256}).one()
     if existing is not None:
         alerts = conn.execute(ALERTS_OF, {"run": existing}).all()
         return Stored("already stored", existing, [alert_json(x) for x in alerts]), found
@@ -110,19 +136,24 @@ def _store(conn: Connection, project_id: int, project: str, s: Sample, threshold
     if s.commit_date and not commit[3]:
         conn.execute(update(Commit.__table__).where(Commit.id == commit[0]).values(date=s.commit_date))
         found[("git_commit", ("hash", s.commit), ("project_id", project_id))] = (*commit[:3], s.commit_date)
-    if conn.execute(FIND_BLOB, {"sha": s.sha256}).first() is None:
+    if blob is None:
         conn.execute(insert(BLOB), {"sha256": s.sha256, "size": len(s.data), "data": s.data})
     run = dict(project_id=project_id, case=a["case"], solver_id=solver[0], machine_id=machine[0], branch_id=branch[0],
                commit_id=commit[0], blob_sha256=s.sha256, run_key=a["run_key"],
                parameters_digest=a["parameters_digest"], overrides=str(a.get("overrides", "")), label=s.label,
                status=a["status"], run_created=str(a.get("created", ""))[:40], created=now(), **s.cost)
-    run_id = conn.execute(INSERT_RUN, run).scalar_one()
-    if s.metrics:
-        conn.execute(insert(METRIC), [{"run_id": run_id, "name": k, "value": v} for k, v in s.metrics.items()])
-    if s.verdicts:
-        conn.execute(insert(VERDICT), [{"run_id": run_id, "metric": v.metric, "value": v.value, "passed": v.passed,
-                                        "bound": v.bound, "source": v.source, "reported": v.reported,
-                                        "overridden": v.overridden} for v in s.verdicts])
+    verdicts = [{"metric": v.metric, "value": v.value, "passed": v.passed, "bound": v.bound, "source": v.source,
+                 "reported": v.reported, "overridden": v.overridden} for v in s.verdicts]
+    if conn.dialect.name == "postgresql":
+        arrays = {"m_name": list(s.metrics), "m_value": list(s.metrics.values()),
+                  **{f"v_{c}": [v[c] for v in verdicts] for c in VERDICT_COLUMNS}}
+        run_id = conn.execute(INSERT_ALL, {**run, **arrays}).scalar_one()
+    else:  # SQLite: in-process, a statement costs no trip
+        run_id = conn.execute(INSERT_RUN, run).scalar_one()
+        if s.metrics:
+            conn.execute(insert(METRIC), [{"run_id": run_id, "name": k, "value": v} for k, v in s.metrics.items()])
+        if verdicts:
+            conn.execute(insert(VERDICT), [{"run_id": run_id, **v} for v in verdicts])
     stored = thresholds_mod.RunView.of(run, id=run_id, solver=solver[1], machine=machine[1])
     alerts = []
     for row in thresholds_mod.evaluate(conn, stored, s, thresholds, project):

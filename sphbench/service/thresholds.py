@@ -39,7 +39,7 @@ import tomllib
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
-from sqlalchemy import Connection, bindparam, select
+from sqlalchemy import Connection, and_, bindparam, select
 
 from .model import Metric, Run, Solver, Verdict
 from .validate import Sample
@@ -159,12 +159,16 @@ _SERIES_WHERE = (Run.project_id == bindparam("project_id"), Run.branch_id == bin
                  Run.parameters_digest == bindparam("parameters_digest"), Solver.name == bindparam("solver"),
                  Run.id != bindparam("id"), Run.status == "completed")
 _ORDER = (Run.created.desc(), Run.id.desc())
-SERIES = (select(Run.id).join(Solver, Run.solver_id == Solver.id).where(*_SERIES_WHERE).order_by(*_ORDER)
-          .limit(bindparam("n")))
+_NEWEST = (select(Run.id, Run.created).join(Solver, Run.solver_id == Solver.id).where(*_SERIES_WHERE)
+           .order_by(*_ORDER).limit(bindparam("n")).subquery("newest"))
+# the series' newest runs with their values of the accuracy measures, in one trip: a run with
+# none of them still gives one row (its id), so the order of the series is known
+SERIES = (select(_NEWEST.c.id, Metric.name, Metric.value)
+          .select_from(_NEWEST.outerjoin(Metric, and_(Metric.run_id == _NEWEST.c.id,
+                                                      Metric.name.in_(bindparam("names", expanding=True)))))
+          .order_by(_NEWEST.c.created.desc(), _NEWEST.c.id.desc()))
 SERIES_SPEED = (select(*(getattr(Run, m) for m in SPEED)).join(Solver, Run.solver_id == Solver.id)
                 .where(*_SERIES_WHERE, Run.threads == bindparam("threads")).order_by(*_ORDER).limit(bindparam("n")))
-WINDOW_METRICS = select(Metric.run_id, Metric.name, Metric.value).where(
-    Metric.run_id.in_(bindparam("ids", expanding=True)), Metric.name.in_(bindparam("names", expanding=True)))
 VERDICTS_OF = select(Verdict.metric, Verdict.passed).where(Verdict.run_id == bindparam("run"))
 
 
@@ -199,17 +203,19 @@ def _z_alert(run: RunView, kind: str, measure: str, value: float, window: list[f
                   f"runs (limit {rule.limit:g})", mean=mean, std=std, samples=len(window), limit=rule.limit)
 
 
-def _accuracy_windows(conn: Connection, order: list[int], sizes: dict[str, int]) -> dict[str, list[float]]:
-    """Each accuracy measure's values in the newest ``sizes[measure]`` runs of ``order`` (the
-    series, newest first), in one query for all measures: a query built and sent per measure
-    was most of an upload's time in the database."""
-    out: dict[str, list[tuple[int, float]]] = {m: [] for m in sizes}
-    if order and sizes:
-        rank = {run_id: k for k, run_id in enumerate(order)}
-        for run_id, name, value in conn.execute(WINDOW_METRICS, {"ids": order, "names": sorted(sizes)}):
-            if rank[run_id] < sizes[name]:
-                out[name].append((rank[run_id], value))
-    return {m: [v for _, v in sorted(pairs)] for m, pairs in out.items()}
+def _series(conn: Connection, run: RunView, sizes: dict[str, int]) -> tuple[list[int], dict[str, list[float]]]:
+    """The ids of the series' runs before this one, newest first (as many as the largest window),
+    and each accuracy measure's values in the newest ``sizes[measure]`` of them, in one query
+    (a query per measure, then one for the order and one for the values, were most of an
+    upload's time in the database)."""
+    rows = conn.execute(SERIES, {**_params(run, max([1, *sizes.values()])), "names": sorted(sizes)}).all()
+    order = list(dict.fromkeys(run_id for run_id, _, _ in rows))
+    rank = {run_id: k for k, run_id in enumerate(order)}
+    windows: dict[str, list[float]] = {m: [] for m in sizes}
+    for run_id, name, value in rows:  # newest first already
+        if name is not None and rank[run_id] < sizes[name]:
+            windows[name].append(value)
+    return order, windows
 
 
 def evaluate(conn: Connection, run: RunView, sample: Sample, thresholds: Thresholds, project: str) -> list[dict]:
@@ -218,9 +224,8 @@ def evaluate(conn: Connection, run: RunView, sample: Sample, thresholds: Thresho
     directions = {v.metric: v.direction for v in sample.verdicts}
     rules = {m: thresholds.rule(project, m) for m in [*sorted(m for m in sample.metrics if m in directions), *SPEED]}
     sizes = {m: r.window for m, r in rules.items() if m not in SPEED}
-    order = list(conn.execute(SERIES, _params(run, max([1, *sizes.values()]))).scalars())
+    order, windows = _series(conn, run, sizes)
     if run.status == "completed":
-        windows = _accuracy_windows(conn, order, sizes)
         for measure in sizes:
             alerts.append(_z_alert(run, "accuracy", measure, sample.metrics[measure], windows[measure],
                                    directions[measure], rules[measure]))

@@ -23,7 +23,7 @@ from service_bulk import fill
 from service_support import Program, Server, db_url, file_variants, postgres, real_run  # noqa: F401  (fixtures)
 from sphbench.service import client
 
-UPLOADERS, UPLOADS = 4, 400
+UPLOADERS, UPLOADS = 4, int(os.environ.get("SPHBENCH_BENCH_UPLOADS", 400))
 RUNS = int(os.environ.get("SPHBENCH_BENCH_RUNS", 100_000))
 
 
