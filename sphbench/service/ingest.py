@@ -53,8 +53,8 @@ def _insert_all():
 
     def rows(table, names, prefix):
         # text[] for the strings: a cast to varchar(n)[] would cut a longer value silently
-        arrays = [cast(bindparam(f"{prefix}{n}"), ARRAY(Text() if isinstance(table.c[n].type, String) else table.c[n].type))
-                  for n in names]
+        types = [Text() if isinstance(table.c[n].type, String) else table.c[n].type for n in names]
+        arrays = [cast(bindparam(f"{prefix}{n}"), ARRAY(t)) for n, t in zip(names, types)]
         src = func.unnest(*arrays).table_valued(*names).render_derived(name=f"{prefix}src")
         return (insert(table).from_select(["run_id", *names], select(r.c.id, *(src.c[n] for n in names))
                                           .select_from(r).join(src, true())).cte(f"{prefix}ins"))

@@ -189,8 +189,8 @@ def scoreboard(project: str, bd, figures) -> str:
             e = by.get((s, c))
             if e is not None:
                 kind, text = e.headline()  # a pass says its time; the others say why in words
-                cells.append(f'<td class="{css.get(kind, "status")}">{escape("pass: " + text if kind == "pass" else text)}'
-                             "</td>")
+                words = "pass: " + text if kind == "pass" else text
+                cells.append(f'<td class="{css.get(kind, "status")}">{escape(words)}</td>')
             elif (c, s) in bd.single:
                 cells.append(f'<td class="none">one resolution ({bd.single[c, s]} across): no curve</td>')
             else:
@@ -207,10 +207,13 @@ def scoreboard(project: str, bd, figures) -> str:
         gates = sorted({m for e in entries for m in e.reach})
         head = "".join(f"<th>{escape(m)}{' (reported)' if any(m in e.reported for e in entries) else ''}</th>"
                        for m in gates)
-        body = "".join(f"<tr><td>{escape(e.contender)}</td><td>{', '.join(str(r.overrides[SPACING_KEY]) for r in e.runs)}"
-                       f"</td>{''.join(f'<td>{escape(e.reach[m].text()) if m in e.reach else chr(45)}</td>' for m in gates)}"
-                       f"<td><b>{escape(e.time_to_pass.text())}</b></td></tr>" for e in entries)
-        parts.append(f"<table><tr><th>solver</th><th>particles across</th>{head}<th>time to pass</th></tr>{body}"
-                     "</table><p><small>Wall time to reach each bound. Dashed red: the bound.</small></p>")
+        body = []
+        for e in entries:
+            across = ", ".join(str(r.overrides[SPACING_KEY]) for r in e.runs)
+            reach = "".join(f"<td>{escape(e.reach[m].text()) if m in e.reach else '-'}</td>" for m in gates)
+            body.append(f"<tr><td>{escape(e.contender)}</td><td>{across}</td>{reach}"
+                        f"<td><b>{escape(e.time_to_pass.text())}</b></td></tr>")
+        parts.append(f"<table><tr><th>solver</th><th>particles across</th>{head}<th>time to pass</th></tr>"
+                     f"{''.join(body)}</table><p><small>Wall time to reach each bound. Dashed red: the bound.</small></p>")
         parts.extend(f"<figure>{figure}</figure>" for figure in figures(bd, c))
     return page(f"{project}: scoreboard", "".join(parts), _nav(project))
