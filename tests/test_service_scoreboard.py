@@ -129,3 +129,20 @@ def test_the_service_scoreboard_is_the_one_sphbench_scoreboard_computes(server, 
     assert fetch(f"{server.url}/api/v1/projects/p/scoreboard?branch=nope")[0] == 404
     assert fetch(f"{server.url}/api/v1/projects/p/scoreboard?commit=zz")[0] == 400
     assert json.loads(fetch(f"{server.url}/api/v1/projects/p/scoreboard?commit=abc1")[2])["commit"] == "abc12345"
+
+
+def test_a_stored_run_names_its_resolution_and_contender_from_its_overrides_else_its_label():
+    from types import SimpleNamespace
+
+    from sphbench.service import board
+
+    def run(overrides, label="column 2D 20 across"):
+        return SimpleNamespace(overrides=overrides, label=label, solver=SimpleNamespace(name="pysph"))
+
+    schemed = '[set]\n"resolution.particles_across" = 12\n"solver.scheme" = "edac"\n'
+    assert board.settings(run(schemed)) == (12, 'pysph[scheme="edac"]', ())
+    assert board.settings(run("")) == (20, "pysph", ())  # at the case's own resolution: the label says it
+    shorter = '[set]\n"time.end" = 0.2\n'
+    assert board.settings(run(shorter, "column 2D 16 across, time.end=0.2")) == (16, "pysph (time.end=0.2)",
+                                                                                 (("time.end", "0.2"),))
+    assert board.settings(run("", "column"))[0] is None  # no resolution known: left out, and counted
