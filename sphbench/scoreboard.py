@@ -15,6 +15,13 @@ the time to the bound is the cost where g last crosses zero before every finer r
 "Not reached" when the finest run fails; "at or below" the coarsest run's cost when every run
 passes. A case's time to pass is the largest of its gated (not reported) metrics' times; a
 case whose gates are all reported has none ("no gated metric").
+
+The cost is a run's time (``run_time``): its wall time less its compiling. Every solver here
+keeps its compiled code between runs (numba's cache, PySPH's generated extensions), so
+compiling is a one-off per machine and variant, and a run that happens to find a cold cache
+(the reference solver's first cavity or 3D run: 23-26 s of compile before 4 s of stepping)
+would otherwise decide a case by the order the runs were made in. Start-up, frames and the
+results file stay in; stepping time alone is reported beside.
 """
 
 from __future__ import annotations
@@ -164,7 +171,7 @@ class Entry:
     contender: str
     runs: list[SweepRun]
     refused: str = ""
-    reach: dict[str, Reach] = field(default_factory=dict)  # gated metric -> time to its bound (wall s)
+    reach: dict[str, Reach] = field(default_factory=dict)  # gated metric -> run time to its bound (s)
     reach_stepping: dict[str, Reach] = field(default_factory=dict)
     orders: dict[str, float] = field(default_factory=dict)  # observed order of each metric bounded above
     reported: tuple = ()  # metrics whose gates are reported only
@@ -241,13 +248,19 @@ class Entry:
         return {g.metric: g.passed for g in evaluate(case_mod.load(self.case)["gates"], metrics)}
 
 
+def run_time(run: SweepRun) -> float:
+    """A run's wall time less its compiling (module doc): what it costs once its solver is built."""
+    compile_s = run.cost.get("compile_s", math.nan)
+    return run.wall_time_s - compile_s if math.isfinite(compile_s) else run.wall_time_s
+
+
 def _median(values) -> float:
     finite = [v for v in values if math.isfinite(v)]
     return statistics.median(finite) if finite else math.nan
 
 
 def median_runs(repetitions: list[list[SweepRun]]) -> list[SweepRun]:
-    """The first repetition's runs with the median wall and stepping times over all of them,
+    """The first repetition's runs with the median wall, compile and stepping times over all of them,
     and the wall times' spread (largest less smallest) in ``cost["wall_time_spread_s"]``; the
     metrics are the first's (a solver's numbers do not depend on the machine's load)."""
     out = []
@@ -255,6 +268,7 @@ def median_runs(repetitions: list[list[SweepRun]]) -> list[SweepRun]:
         walls = [r.wall_time_s for r in same]
         finite = [w for w in walls if math.isfinite(w)]
         cost = {**same[0].cost, "stepping_s": _median(r.cost.get("stepping_s", math.nan) for r in same),
+                "compile_s": _median(r.cost.get("compile_s", math.nan) for r in same),
                 "wall_time_spread_s": max(finite) - min(finite) if finite else math.nan}
         out.append(dataclasses.replace(same[0], wall_time_s=_median(walls), cost=cost))
     return out
@@ -268,14 +282,14 @@ def entry_from_runs(case: str, label: str, runs: list[SweepRun]) -> Entry:
         return Entry(case, label, runs, refused=refusals[0].removeprefix("refused: "))
     gates = metric_gates(case_mod.load(case)["gates"])
     entry = Entry(case, label, runs, reported=tuple(m for m, s in gates.items() if s.get("reported")))
-    walls = [r.wall_time_s for r in runs]
+    times = [run_time(r) for r in runs]
     stepping = [r.cost.get("stepping_s", math.nan) for r in runs]
     timed = any(math.isfinite(t) and t > 0 for t in stepping)
     across = [r.overrides.get(SPACING_KEY, math.nan) for r in runs]
     for metric, spec in gates.items():
         # an unstable or failed run has a cost but no value: it fails the gate at that cost
         values = [r.metrics.get(metric, math.nan) if r.status == "completed" else math.nan for r in runs]
-        entry.reach[metric] = time_to_bound(walls, values, spec, across)
+        entry.reach[metric] = time_to_bound(times, values, spec, across)
         entry.reach_stepping[metric] = (time_to_bound(stepping, values, spec, across) if timed
                                         else Reach(math.nan, NOT_REPORTED))
         if bound_kind(spec) == "max":  # an error bounded above; an interval or a floor is no error to zero

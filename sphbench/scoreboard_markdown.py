@@ -14,7 +14,7 @@ import math
 from . import __version__, case as case_mod
 from .gates import bound_text, metric_gates
 from .results import cpu_model, machine
-from .scoreboard import AT_COARSEST, NOT_REPORTED
+from .scoreboard import AT_COARSEST, NOT_REPORTED, run_time
 from .scoreboard_page import versions
 
 
@@ -28,14 +28,14 @@ def _row(cells) -> str:
 
 def _pass_cell(entry) -> str:
     """The matrix's cell (``Entry.headline``), with the stepping time beside a time to pass and
-    the finest run's wall time beside a case without a gated metric."""
+    the finest run's run time beside a case without a gated metric."""
     kind, text = entry.headline()
     if kind == "pass":
         stepping = entry.stepping_to_pass
         beside = f"stepping {NOT_REPORTED}" if stepping.state == NOT_REPORTED else f"{stepping.text()} stepping"
         return f"**{text}** ({beside})"
     if kind == "no gate" and entry.finest is not None:
-        return f"{text} ({entry.finest.wall_time_s:.3g} s)"
+        return f"{text} ({run_time(entry.finest):.3g} s)"
     return text
 
 
@@ -47,7 +47,7 @@ def _case_table(case: str, entries) -> list[str]:
     gates = metric_gates(case_mod.load(case)["gates"])
     gated = [m for m, s in gates.items() if not s.get("reported")]
     head = ["solver", "particles across", "finest run", *(f"`{m}` {bound_text(gates[m])}" for m in gated),
-            "wall (finest)", "stepping (finest)", "time to pass"]
+            "run time (finest)", "compile", "stepping", "time to pass"]
     lines = [f"### `{case}`", "", _row(head), _row(["---"] * len(head))]
     for e in entries:
         across = ", ".join(str(r.overrides.get("resolution.particles_across")) for r in e.runs)
@@ -57,7 +57,8 @@ def _case_table(case: str, entries) -> list[str]:
         f = e.finest
         done = f is not None and f.status == "completed"
         values = [_value(f.metrics.get(m, math.nan)) if done else "-" for m in gated]
-        cost = [_value(f.wall_time_s, " s"), _value(f.cost.get("stepping_s", math.nan), " s")] if f else ["-", "-"]
+        cost = ([_value(run_time(f), " s"), _value(f.cost.get("compile_s", math.nan), " s"),
+                 _value(f.cost.get("stepping_s", math.nan), " s")] if f else ["-"] * 3)
         lines.append(_row([e.contender, across, e.verdict, *values, *cost, e.time_to_pass.text()]))
     return lines + [""]
 
@@ -71,8 +72,9 @@ def markdown(entries, command: str) -> str:
     lines = ["# Scoreboard", "",
              f"Made by `{command}` on {stamp}: {machine()}, {cpu_model()}; sphbench {__version__}.", ""]
     lines += [f"- {c}: {'; '.join(sorted(v))}" for c, v in versions(entries).items()]
-    lines += ["", f"Wall time to pass every gated metric (stepping time beside it); `<=` where the coarsest run "
-              f"already passes ({AT_COARSEST}); otherwise the finest run's verdict.", "",
+    lines += ["", "Run time (wall time less compiling, a one-off per machine) to pass every gated metric, "
+              f"stepping time beside it; `<=` where the coarsest run already passes ({AT_COARSEST}); otherwise "
+              "the finest run's verdict.", "",
               _row(["case", *contenders]), _row(["---"] * (len(contenders) + 1))]
     for case in cases:
         lines.append(_row([f"`{case}`", *(_pass_cell(by[case, c]) if (case, c) in by else "-" for c in contenders)]))

@@ -1,7 +1,7 @@
 """The scoreboard's page: one self-contained HTML file (inline CSS and SVG, no script).
 
 Per solver a row of verdicts and times to pass across the cases; per case a plot of each gated
-metric against wall time, one curve per solver with the gate's bound drawn, and the
+metric against run time (wall less compile), one curve per solver with the gate's bound drawn, and the
 time each solver takes to reach each bound. The machine, the thread counts and the solvers'
 versions head the page.
 """
@@ -20,6 +20,7 @@ from .gates import bound_kind, metric_gates
 from .report import CSS, SCOREBOARD_PAGE
 from .report.figures import _axes, _svg
 from .results import machine
+from .scoreboard import run_time
 
 
 def _esc(x) -> str:
@@ -49,15 +50,15 @@ def versions(entries) -> dict[str, set]:
 
 
 def _plot(case: str, metric: str, spec: dict, entries) -> str:
-    """The metric against wall time, one curve per solver, and the bound: |value| on log axes for
+    """The metric against run time (``scoreboard.run_time``), one curve per solver, and the bound: |value| on log axes for
     a one-sided bound; the signed value against log time between an interval's two bounds."""
     kind = bound_kind(spec)
     interval = kind == "within"
-    fig, ax = _axes("wall time (s)", metric if interval else f"|{metric}|", f"{case}: {metric} against cost")
+    fig, ax = _axes("run time, wall less compile (s)", metric if interval else f"|{metric}|", f"{case}: {metric} against cost")
     drawn = False
     for e in entries:
-        pts = [(r.wall_time_s, r.metrics[metric] if interval else abs(r.metrics[metric])) for r in e.runs
-               if r.status == "completed" and math.isfinite(r.metrics.get(metric, math.nan)) and r.wall_time_s > 0
+        pts = [(run_time(r), r.metrics[metric] if interval else abs(r.metrics[metric])) for r in e.runs
+               if r.status == "completed" and math.isfinite(r.metrics.get(metric, math.nan)) and run_time(r) > 0
                and (interval or r.metrics[metric] != 0)]
         if pts:
             x, y = zip(*sorted(pts))
@@ -121,7 +122,7 @@ def write_page(entries, out: Path) -> Path:
     stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     body = [f"<h1>sphbench scoreboard</h1><p class=\"meta\">sphbench {_esc(__version__)}, {_esc(stamp)}, "
             f"{_esc(machine())}</p>",
-            "<p>The wall time each solver takes to pass every gated metric of each case, interpolated along "
+            "<p>The run time (wall time less compiling) each solver takes to pass every gated metric of each case, interpolated along "
             "its runs at three resolutions; 'not reached' when its finest run fails a gate.</p>",
             _matrix(entries, cases),
             "<ul>" + "".join(f"<li>{_esc(s)}: {_esc('; '.join(sorted(v)))}</li>" for s, v in solver_versions.items()) + "</ul>"]

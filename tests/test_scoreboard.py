@@ -113,6 +113,18 @@ def test_repeated_runs_take_the_median_time_and_keep_the_spread_and_the_first_nu
         scoreboard.median_runs([first, again[:1]])
 
 
+def test_the_time_to_pass_leaves_compiling_out(monkeypatch):
+    """A coarse run that found a cold cache (20 s of compile before 1 s of stepping) costs its
+    run time, 1.5 s: the curve does not run backwards and the bound is met between the runs."""
+    monkeypatch.setattr(scoreboard, "metric_gates", lambda _: {"e": {"max": 0.05}})
+    monkeypatch.setattr(case_mod, "load", lambda name: {"gates": {}})
+    cold = _run(10, 21.5, 1.0, 0.1)
+    cold.cost["compile_s"] = 20.0
+    entry = scoreboard.entry_from_runs("c", "s", [cold, _run(20, 6.0, 5.5, 0.01)])
+    assert scoreboard.run_time(cold) == 1.5
+    assert entry.time_to_pass.state == REACHED and 1.5 < entry.time_to_pass.cost < 6.0
+
+
 def test_orders_are_fitted_for_errors_bounded_above_only(monkeypatch):
     gates = {"e": {"max": 0.05}, "d": {"within": [-0.1, 0.1]}}
     monkeypatch.setattr(scoreboard, "metric_gates", lambda _: gates)

@@ -22,7 +22,7 @@ def add_parser(sub):
                                     "(default: every installed solver, one per scheme) at three resolutions (default: "
                                     "the case's convergence study, else half, three quarters and all of its default), "
                                     "reusing stored runs with the same run key; then, from each error-cost curve, the "
-                                    "wall time at which each gated metric meets its bound (interpolated on the log-log "
+                                    "run time (wall less compile) at which each gated metric meets its bound (interpolated on the log-log "
                                     "curve; 'not reached' when the finest run fails) and the time to pass every gate. "
                                     "Writes scoreboard.html into --out. Exit status: 0 the table was made (whatever "
                                     "the verdicts), 2 bad input, 3 nothing to put on it.")
@@ -116,7 +116,8 @@ def _spread(entry) -> str:
 
 def _table(entries, console: Console) -> None:
     repeated = any("wall_time_spread_s" in r.cost for e in entries for r in e.runs)
-    columns = ["case", "solver", "particles across", "finest run", "time to pass (wall)", "stepping", "stable", "orders"]
+    columns = ["case", "solver", "particles across", "finest run", "time to pass (run time)", "stepping", "stable",
+               "orders"]
     table = Table(*columns, *(["wall spread (s)"] if repeated else []),
                   title="scoreboard: the time to pass each case's gates")
     for e in entries:
