@@ -54,6 +54,7 @@ nav:
   - Conventions: conventions.md
   - Reference data: reference-data.md
   - Known results: known-results.md
+  - Scoreboard: scoreboard.md
   - Impact loads: impact-loads.md
   - Performance: performance.md
   - Reproducibility: reproducibility.md
