@@ -122,7 +122,7 @@ def test_the_service_scoreboard_is_the_one_sphbench_scoreboard_computes(server, 
     section = page.split('<h2 id="board_column">')[1].split("<h2")[0]
     titles = re.findall(r"<svg[^>]*><title>([^<]+)</title>", section)
     gated = sorted(m for m, r in local[("board_column", "reference")]["time_to_bound_s"].items() if not r["reported"])
-    assert titles == [f"board_column: |{m}| against wall time" for m in gated]
+    assert titles == [f"board_column: |{m}| against run time" for m in gated]
     assert section.count('class="bound"') >= len(gated) and section.count("<circle") >= 2 * len(gated)
     assert "no error-cost curve" in page.split('<h2 id="lonely">')[1]
     assert 'href="/projects/p/scoreboard?branch=main"' in fetch(f"{server.url}/projects/p")[2]

@@ -1,6 +1,7 @@
 """The scoreboard in the service: from the stored runs of one branch and machine at one commit
 (the newest that has runs there, or a hash prefix), each case on each contender judged as
-``sphbench scoreboard`` judges a results folder, by ``sphbench.scoreboard``'s own functions.
+``sphbench scoreboard`` judges a results folder, by ``sphbench.scoreboard``'s own functions
+(the cost: a run's wall time less its compiling, both as stored).
 
 A contender is a solver name with its ``solver.*`` options as the run's ``--set`` overrides
 stored them (``pysph[scheme="edac"]``: a scheme is another contender); runs of it whose other
@@ -173,6 +174,8 @@ def _reach(r) -> dict:
 
 def entry_json(e, links: dict) -> dict:
     """As ``sphbench scoreboard --json`` writes an entry, with each run's link in the service."""
+    from ..scoreboard import run_time
+
     kind, text = e.headline()
     return {"case": e.case, "solver": e.contender, "stable": e.stable, "verdict": e.verdict,
             "headline": {"kind": kind, "text": text},
@@ -182,14 +185,17 @@ def entry_json(e, links: dict) -> dict:
             "bounds": {m: spec for m, spec in (e.gates or {}).items()},
             "orders": {m: _finite(o) for m, o in e.orders.items()},
             "runs": [{"particles_across": r.overrides[SPACING_KEY], "status": r.status, "metrics": r.metrics,
-                      "wall_time_s": _finite(r.wall_time_s),
+                      "wall_time_s": _finite(r.wall_time_s), "run_time_s": _finite(run_time(r)),
                       "cost": {k: _finite(v) for k, v in r.cost.items()},
                       "run": links.get((e.case, e.contender, r.overrides[SPACING_KEY]))} for r in e.runs]}
 
 
 def figures(bd: Board, case: str) -> list[str]:
-    """Per gated (not reported) metric of ``case``: its value against wall time, a line per
-    contender, with the bound (|value| on log axes; an interval's signed value between its bounds)."""
+    """Per gated (not reported) metric of ``case``: its value against run time (wall less compile,
+    ``scoreboard.run_time``: the cost the times to a bound are read on), a line per contender,
+    with the bound (|value| on log axes; an interval's signed value between its bounds)."""
+    from ..scoreboard import run_time
+
     entries = [e for e in bd.entries if e.case == case]
     metrics: dict[str, dict] = {}
     for e in entries:
@@ -199,11 +205,12 @@ def figures(bd: Board, case: str) -> list[str]:
     out = []
     for metric, spec in sorted(metrics.items()):
         log = bound_kind(spec) != "within"
-        lines = {e.contender: [svg.CostPoint(r.wall_time_s, r.metrics.get(metric, math.nan),
+        lines = {e.contender: [svg.CostPoint(run_time(r), r.metrics.get(metric, math.nan),
                                              bd.links.get((case, e.contender, r.overrides[SPACING_KEY]), ""),
                                              f"{e.contender}, {r.overrides[SPACING_KEY]} across: {metric} = "
-                                             f"{r.metrics.get(metric, math.nan):.4g} in {r.wall_time_s:.3g} s wall")
+                                             f"{r.metrics.get(metric, math.nan):.4g} in {run_time(r):.3g} s "
+                                             f"({r.wall_time_s:.3g} s wall)")
                                  for r in e.runs if r.status == "completed"] for e in entries}
-        out.append(svg.cost_chart(f"{case}: {'|' + metric + '|' if log else metric} against wall time", lines,
+        out.append(svg.cost_chart(f"{case}: {'|' + metric + '|' if log else metric} against run time", lines,
                                   bound_lines(bound_text(spec)), log))
     return out

@@ -173,8 +173,9 @@ def scoreboard(project: str, bd, figures) -> str:
             f'machine <input name="machine" value="{escape(bd.machine)}"> commit <input name="commit" '
             f'value="{escape(bd.commit[:12])}"> <button>show</button></form>')
     parts = [form, f"<p>The runs of branch {escape(bd.branch)} on {escape(bd.machine)} at commit "
-                   f"{escape(bd.commit[:10])} {escape(bd.commit_date[:10])}: the wall time each solver takes to pass "
-                   "every gated metric of each case, interpolated along its runs at different resolutions as "
+                   f"{escape(bd.commit[:10])} {escape(bd.commit_date[:10])}: the run time (wall time less compiling) "
+                   "each solver takes to pass every gated metric of each case, interpolated along its runs at "
+                   "different resolutions as "
                    "<code>sphbench scoreboard</code> does (the bounds as the runs stored them); 'not reached' when "
                    f'its finest run fails a gate (<a href="/api/v1/projects/{p}/scoreboard?{query}">as JSON</a>).</p>']
     if bd.unplaced:
@@ -214,6 +215,6 @@ def scoreboard(project: str, bd, figures) -> str:
             body.append(f"<tr><td>{escape(e.contender)}</td><td>{across}</td>{reach}"
                         f"<td><b>{escape(e.time_to_pass.text())}</b></td></tr>")
         parts.append(f"<table><tr><th>solver</th><th>particles across</th>{head}<th>time to pass</th></tr>"
-                     f"{''.join(body)}</table><p><small>Wall time to reach each bound. Dashed red: the bound.</small></p>")
+                     f"{''.join(body)}</table><p><small>Run time to reach each bound. Dashed red: the bound.</small></p>")
         parts.extend(f"<figure>{figure}</figure>" for figure in figures(bd, c))
     return page(f"{project}: scoreboard", "".join(parts), _nav(project))

@@ -1,5 +1,5 @@
 """A line chart as inline SVG, written by hand (no plotting library in the server, nothing
-fetched by the page): lines of points over dates, or of a metric against wall time on log
+fetched by the page): lines of points over dates, or of a metric against a run's time on log
 axes (an error-cost curve), each point a link, and horizontal bound lines. Axis ticks are the
 extremes and the middle, labelled in the data's own units."""
 
@@ -38,7 +38,7 @@ def chart(title: str, lines: dict[str, list[Point]], bounds: list[tuple[str, flo
 
 @dataclass
 class CostPoint:
-    """A point of an error-cost curve: a run's wall time and its value of a metric."""
+    """A point of an error-cost curve: a run's cost (s) and its value of a metric."""
 
     cost: float
     value: float
@@ -48,7 +48,7 @@ class CostPoint:
 
 def cost_chart(title: str, lines: dict[str, list[CostPoint]], bounds: list[tuple[str, float]],
                log_value: bool = True) -> str:
-    """A metric against wall time, both on log axes (``log_value``: |value|; else the signed value
+    """A metric against a run's cost in seconds, both on log axes (``log_value``: |value|; else the signed value
     against log time, as for an interval's bounds); a point or bound that a log axis cannot place
     (zero, or not finite) is left out."""
     def fits(c: float, v: float) -> bool:
