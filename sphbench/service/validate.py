@@ -21,6 +21,8 @@ from dataclasses import dataclass
 MAX_BYTES = 64 * 2**20
 MAX_ATTR_CHARS = 256 * 1024   # a resolved case's parameters are a few kB
 MAX_METRICS = 1000
+# a results.nc holds its metrics, the gate columns and a few series: far fewer variables than this
+MAX_VARIABLES = 4 * MAX_METRICS
 NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+:-]{0,99}")    # case, solver, metric: no path separators
 HEX = re.compile(r"[0-9a-f]{4,64}")
 BRANCH = re.compile(r"[A-Za-z0-9][A-Za-z0-9._/+-]{0,199}")  # a git branch name (it names no file here)
@@ -105,6 +107,15 @@ def _scalar(name: str, var) -> float:
     return float(_values(var)[0])
 
 
+def _sizes(nc) -> None:
+    """Refuse a file with too many variables or a gate dimension too long, before any value is
+    read: a 322 kB compressed upload with a 2e7-long ``gate`` took 1.8 GB and 7 s to read."""
+    if len(nc.variables) > MAX_VARIABLES:
+        raise Refused(f"{len(nc.variables)} variables: at most {MAX_VARIABLES}")
+    if "gate" in nc.dimensions and len(nc.dimensions["gate"]) > MAX_METRICS:
+        raise Refused(f"{len(nc.dimensions['gate'])} gates: at most {MAX_METRICS}")
+
+
 def _read(data: bytes) -> Read:
     import netCDF4
 
@@ -112,10 +123,13 @@ def _read(data: bytes) -> Read:
         with NETCDF_LOCK, netCDF4.Dataset("upload", mode="r", memory=data) as nc:
             nc.set_auto_maskandscale(False)
             attrs = nc.__dict__
+            _sizes(nc)
             dims = set(nc.dimensions)
             # a variable named after its dimension is a coordinate, not a metric (as xarray reads it)
-            metrics = {k: _scalar(k, v) for k, v in nc.variables.items()
-                       if k not in dims and v.__dict__.get("role") == "metric"}
+            chosen = [(k, v) for k, v in nc.variables.items() if k not in dims and v.__dict__.get("role") == "metric"]
+            if len(chosen) > MAX_METRICS:
+                raise Refused(f"{len(chosen)} metrics: at most {MAX_METRICS}")
+            metrics = {k: _scalar(k, v) for k, v in chosen}
             gates = None
             if "gate" in dims and "gate" in nc.variables:
                 gates = {k: _values(v) for k, v in nc.variables.items()
