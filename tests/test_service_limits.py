@@ -38,3 +38,68 @@ def test_a_long_gate_dimension_or_too_many_variables_is_refused_before_any_value
     assert reply.http_status == 400 and "variables: at most" in reply.detail and "\n" not in reply.detail, reply
     assert read == [] and server.count("run") == 0
 
+
+class _Canned:
+    """A tiny HTTP server answering every request with one canned reply, recording what it got."""
+
+    def __init__(self, status: int, body: bytes, headers: dict[str, str] | None = None):
+        import http.server
+        import threading
+
+        self.got: list[tuple[str, str, str | None]] = []  # method, path, Authorization
+        outer = self
+
+        class Handler(http.server.BaseHTTPRequestHandler):
+            def _answer(self):
+                n = int(self.headers.get("content-length") or 0)
+                self.rfile.read(n)
+                outer.got.append((self.command, self.path, self.headers.get("authorization")))
+                self.send_response(status)
+                for k, v in {"Content-Length": str(len(body)), **(headers or {})}.items():
+                    self.send_header(k, v)
+                self.end_headers()
+                self.wfile.write(body)
+
+            do_GET = do_POST = _answer
+
+            def log_message(self, *args):
+                pass
+
+        self.httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Handler)
+        self.url = f"http://127.0.0.1:{self.httpd.server_address[1]}"
+        threading.Thread(target=self.httpd.serve_forever, daemon=True).start()
+
+    def close(self):
+        self.httpd.shutdown()
+        self.httpd.server_close()
+
+
+@pytest.mark.parametrize("code", [301, 302, 303, 307])
+def test_the_uploader_follows_no_redirect_and_sends_its_token_nowhere_else(code, real_run, tmp_path):
+    from test_service_upload import upload
+    from service_support import clone
+
+    elsewhere = _Canned(200, b'[{"id": 1}]', {"Content-Type": "application/json"})
+    redirecting = _Canned(code, b"moved", {"Location": elsewhere.url + "/api/v1/projects/p/runs"})
+    try:
+        reply = client.post(redirecting.url, "p", "sbt_secret", b"x", "main", "abcdef12", tries=1)
+        assert reply.kind == "refused" and client.UNEXPECTED in reply.detail and f"HTTP {code}" in reply.detail, reply
+        folder = clone(real_run, tmp_path / "r").parents[4]
+        status, out = upload(redirecting, folder, "sbt_secret")
+        assert status == 2 and f"refused: {client.UNEXPECTED}" in out, out
+        assert [m for m, _, _ in redirecting.got] == ["POST", "POST"] and elsewhere.got == []
+    finally:
+        redirecting.close()
+        elsewhere.close()
+
+
+@pytest.mark.parametrize("body", [b'[{"id": 1}]', b"<html>a proxy's page</html>", b"{}", b'{"status": "x"}',
+                                  b'{"status": "stored", "alerts": [1]}', b"\xff\xfe"])
+def test_an_answer_that_is_not_the_services_is_refused(body):
+    other = _Canned(200, body, {"Content-Type": "application/json"})
+    try:
+        reply = client.post(other.url, "p", "sbt_x", b"x", "main", "abcdef12", tries=1)
+    finally:
+        other.close()
+    assert (reply.kind, reply.detail, reply.http_status) == ("refused", client.UNEXPECTED, 200)
+

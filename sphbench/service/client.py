@@ -16,6 +16,18 @@ import urllib.request
 from dataclasses import dataclass, field
 
 RETRIED_STATUSES = (502, 503, 504)
+UNEXPECTED = "unexpected answer from the server"
+
+
+class _NoRedirect(urllib.request.HTTPRedirectHandler):
+    """A redirect is refused, not followed: urllib would turn the POST into a GET, send the
+    token along to whatever host the redirect names, and read the run list as "stored"."""
+
+    def redirect_request(self, req, fp, code, msg, headers, newurl):
+        raise urllib.error.HTTPError(req.full_url, code, f"redirected to {newurl[:200]}: not followed", headers, fp)
+
+
+_OPENER = urllib.request.build_opener(_NoRedirect)
 
 
 @dataclass
@@ -37,10 +49,12 @@ def post(url: str, project: str, token: str, data: bytes, branch: str, commit: s
             time.sleep(backoff * 2 ** (attempt - 1))
         request = urllib.request.Request(endpoint, data=data, headers=headers, method="POST")
         try:
-            with urllib.request.urlopen(request, timeout=timeout) as response:
-                body = json.loads(response.read() or b"{}")
-                return Reply(body.get("status", "stored"), "", body.get("alerts", []), response.status)
+            with _OPENER.open(request, timeout=timeout) as response:
+                return _answer(response.read(), response.status)
         except urllib.error.HTTPError as e:
+            if 300 <= e.code < 400:
+                e.close()
+                return Reply("refused", f"{UNEXPECTED} (HTTP {e.code}, {e.reason})", http_status=e.code)
             if e.code in RETRIED_STATUSES:
                 last = f"HTTP {e.code}"
                 continue
@@ -48,6 +62,21 @@ def post(url: str, project: str, token: str, data: bytes, branch: str, commit: s
         except (urllib.error.URLError, ConnectionError, TimeoutError) as e:
             last = str(getattr(e, "reason", e))
     return Reply("unreachable", f"{endpoint}: {last} (after {tries} tries)")
+
+
+def _answer(raw: bytes, status: int) -> Reply:
+    """The service's reply to an upload, or a refusal when the answer is not one: anything
+    but a JSON object naming a known status (a proxy's page, some other server's JSON)."""
+    try:
+        body = json.loads(raw)
+    except ValueError:  # JSONDecodeError, and bytes that are not UTF-8
+        body = None
+    if not isinstance(body, dict) or body.get("status") not in ("stored", "already stored"):
+        return Reply("refused", UNEXPECTED, http_status=status)
+    alerts = body.get("alerts", [])
+    if not isinstance(alerts, list) or not all(isinstance(a, dict) and "message" in a for a in alerts):
+        return Reply("refused", UNEXPECTED, http_status=status)
+    return Reply(body["status"], "", alerts, status)
 
 
 def _message(e: urllib.error.HTTPError) -> str:
