@@ -103,3 +103,23 @@ def test_an_answer_that_is_not_the_services_is_refused(body):
         other.close()
     assert (reply.kind, reply.detail, reply.http_status) == ("refused", client.UNEXPECTED, 200)
 
+
+def _view(**more):
+    from sphbench.service.thresholds import RunView
+
+    return RunView(id=1, project_id=1, branch_id=1, case="c", machine_id=1, parameters_digest="d", status="completed",
+                   threads=1, stepping_s=None, particle_steps_per_s=None, solver="s", machine="m", **more)
+
+
+@pytest.mark.parametrize("window, value, direction, alerts", [
+    ([0.0, 0.0, 0.0], 1.0, +1, True), ([0.0, 0.0, 0.0], -1.0, +1, False),    # a max bound: up is worse
+    ([0.0, 0.0, 0.0], -1.0, -1, True), ([0.0, 0.0, 0.0], 1.0, -1, False),    # a min bound: down is worse
+    ([0.0, 0.0, 0.0], 1e-12, 0, True), ([0.0, 0.0, 0.0], 0.0, 0, False),     # a band: either way
+    ([0.0], 0.0, +1, False)])
+def test_a_window_that_never_moved_off_zero_alerts_on_any_change_on_the_worse_side(window, value, direction, alerts):
+    from sphbench.service.thresholds import Rule, _z_alert
+
+    alert = _z_alert(_view(), "accuracy", "mass_error", value, window, direction, Rule())
+    assert (alert is not None) == alerts, alert
+    if alerts:
+        assert alert["mean"] == 0.0 and alert["samples"] == len(window) and "mass_error" in alert["message"]

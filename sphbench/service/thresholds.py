@@ -191,7 +191,18 @@ def _z_alert(run: RunView, kind: str, measure: str, value: float, window: list[f
     std = statistics.stdev(window) if len(window) > 1 else 0.0
     scale = max(std, rule.floor * abs(mean))
     if scale == 0:
-        return None
+        # a window that never moved off 0 (or a floor of 0 on a constant window) has no scale to
+        # measure a distance in; any change is then a real one, not noise, so any change on the
+        # worse side alerts (a floor taken from the gate's bound would miss the speed measures,
+        # which have none, and a metric that is exactly 0 has every value on the worse side)
+        change = (value - mean) * (direction or 1)
+        if value == mean or (direction and not change > 0):
+            return None
+        side = "above" if value > mean else "below"
+        return _alert(run, kind, measure, value,
+                      f"{run.case} / {run.solver} on {run.machine}: {measure} = {value:.4g}, {side} the "
+                      f"value {mean:.4g} of each of the last {len(window)} runs", mean=mean, std=std,
+                      samples=len(window), limit=rule.limit)
     z = (value - mean) / scale
     worse = z * direction if direction else abs(z)
     if not worse > rule.limit:
