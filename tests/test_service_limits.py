@@ -123,3 +123,22 @@ def test_a_window_that_never_moved_off_zero_alerts_on_any_change_on_the_worse_si
     assert (alert is not None) == alerts, alert
     if alerts:
         assert alert["mean"] == 0.0 and alert["samples"] == len(window) and "mass_error" in alert["message"]
+
+
+def test_long_names_make_an_alert_cut_to_its_column_and_huge_counts_are_refused(server, real_run, tmp_path):
+    """What PostgreSQL refuses and SQLite took: an alert message over 500 characters, a step or
+    thread count beyond 32 bits. Each was a 500 on PostgreSQL for every later upload of the series."""
+    from service_support import clone
+
+    token = server.token("p")
+    long = {"machine_id": "m" * 200, "case": "c" * 100, "solver": "s" * 100}
+    assert _post(server, token, clone(real_run, tmp_path / "a", attrs=long).read_bytes()).kind == "stored"
+    worse = clone(real_run, tmp_path / "b", attrs=long, scale={"pressure_rel_l2": 10.0})
+    reply = _post(server, token, worse.read_bytes())
+    assert reply.kind == "stored" and len(reply.alerts) == 1, reply
+    assert len(reply.alerts[0]["message"]) == 500 and reply.alerts[0]["message"].startswith("c" * 100)
+    for attr in ("steps", "threads"):
+        for value in (2**31, -1):
+            reply = _post(server, token, clone(real_run, tmp_path / f"{attr}{value}", attrs={attr: value}).read_bytes())
+            assert reply.http_status == 400 and f"attribute {attr} = " in reply.detail, (attr, value, reply)
+    assert server.count("run") == 2

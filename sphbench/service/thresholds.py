@@ -41,7 +41,7 @@ from pathlib import Path
 
 from sqlalchemy import Connection, and_, bindparam, select
 
-from .model import Metric, Run, Solver, Verdict
+from .model import Alert, Metric, Run, Solver, Verdict
 from .validate import Sample
 
 SPEED = {"stepping_s": +1, "particle_steps_per_s": -1}   # measure -> which way is worse
@@ -177,9 +177,14 @@ def _params(run: RunView, n: int) -> dict:
             "parameters_digest": run.parameters_digest, "solver": run.solver, "id": run.id, "n": n}
 
 
+MESSAGE_CHARS = Alert.__table__.c.message.type.length
+
+
 def _alert(run: RunView, kind: str, measure: str, value, message: str, **numbers) -> dict:
+    # cut to the column: PostgreSQL refuses a longer string (SQLite kept it), and the names in
+    # a message (case, solver, machine, measure) may together pass 500 characters
     row = {"project_id": run.project_id, "run_id": run.id, "kind": kind, "measure": measure, "value": value,
-           "mean": None, "std": None, "samples": 1, "limit": None, "message": message}
+           "mean": None, "std": None, "samples": 1, "limit": None, "message": message[:MESSAGE_CHARS]}
     return {**row, **numbers}
 
 

@@ -19,6 +19,7 @@ import tomllib
 from dataclasses import dataclass
 
 MAX_BYTES = 64 * 2**20
+MAX_INT = 2**31   # an Integer column on PostgreSQL
 MAX_ATTR_CHARS = 256 * 1024   # a resolved case's parameters are a few kB
 MAX_METRICS = 1000
 # a results.nc holds its metrics, the gate columns and a few series: far fewer variables than this
@@ -252,7 +253,9 @@ def _parse(data: bytes, branch: str, commit: str, commit_date: str) -> Sample:
         if not math.isfinite(value):
             raise Refused(f"metric {name} = {value}: metrics must be finite")
     cost = {column: _number(attrs.get(attr)) for column, attr in COST.items()}
-    for column in ("steps", "threads"):
+    for column in ("steps", "threads"):  # the columns are 32-bit integers on PostgreSQL
+        if cost[column] is not None and not 0 <= cost[column] < MAX_INT:
+            raise Refused(f"attribute {COST[column]} = {cost[column]:g}: from 0 to {MAX_INT - 1}")
         cost[column] = None if cost[column] is None else int(cost[column])
     params = _toml(attrs.get("parameters"))
     return Sample(hashlib.sha256(data).hexdigest(), data, attrs, metrics, _verdicts(read.gates, _sources(params)), cost,
