@@ -142,3 +142,52 @@ def test_long_names_make_an_alert_cut_to_its_column_and_huge_counts_are_refused(
             reply = _post(server, token, clone(real_run, tmp_path / f"{attr}{value}", attrs={attr: value}).read_bytes())
             assert reply.http_status == 400 and f"attribute {attr} = " in reply.detail, (attr, value, reply)
     assert server.count("run") == 2
+
+
+def _fetch(url: str) -> tuple[int, str, str]:
+    import urllib.error
+    import urllib.request
+
+    try:
+        with urllib.request.urlopen(url, timeout=30) as r:
+            return r.status, r.headers.get_content_type(), r.read().decode()
+    except urllib.error.HTTPError as e:
+        return e.code, e.headers.get_content_type(), e.read().decode()
+
+
+def test_a_bug_in_a_view_is_a_500_in_one_line_naming_nothing_of_the_code_and_no_such_case_a_404(server, real_run,
+                                                                                                 monkeypatch):
+    import json
+
+    from sphbench.service import queries
+
+    token = server.token("p")
+    assert _post(server, token, real_run.read_bytes()).kind == "stored"
+    code, kind, body = _fetch(server.url + "/projects/p/cases/nope")
+    assert (code, kind) == (404, "text/html") and "no completed run of case" in body
+
+    def broken(*args, **kwargs):
+        raise IndexError("list index out of range")
+
+    monkeypatch.setattr(queries, "latest", broken)
+    monkeypatch.setattr(queries, "latest_ids", broken)
+    code, kind, body = _fetch(server.url + "/projects/p")
+    assert (code, kind) == (500, "text/html") and body.startswith("<!DOCTYPE html>") and "\n" not in body, body
+    assert "internal error" in body and "list index" not in body and "IndexError" not in body
+    code, kind, body = _fetch(server.url + "/api/v1/projects/p/latest")
+    assert (code, kind) == (500, "application/json") and json.loads(body) == {"error": "internal error of the server"}
+
+
+@pytest.mark.parametrize("path", ["/api/v1/projects/p/runs?page=99999999999999999999",
+                                  "/api/v1/projects/p/runs?per_page=99999999999999999999",
+                                  "/api/v1/projects/p/alerts?page=1000001", "/projects/p/alerts?page=99999999999999999999",
+                                  "/api/v1/projects/p/runs/99999999999999999999",
+                                  "/api/v1/projects/p/runs/2147483648/results.nc",
+                                  "/api/v1/projects/p/cases/hydrostatic?page=99999999999999999999",
+                                  "/api/v1/projects/p/scoreboard?page=99999999999999999999"])
+def test_pages_and_ids_beyond_any_row_are_refused_with_400(server, path):
+    server.token("p")
+    code, kind, body = _fetch(server.url + path)
+    assert code == 400 and "\n" not in body, (code, body)
+    assert kind == ("application/json" if path.startswith("/api/") else "text/html")
+    assert _fetch(server.url + "/api/v1/projects/p/runs/2147483647")[0] == 404

@@ -59,6 +59,12 @@ async def _http_error(request: Request, exc: HTTPException) -> Response:
     return error(exc.status_code, exc.detail if isinstance(exc.detail, str) else "error", request)
 
 
+async def _server_error(request: Request, exc: Exception) -> Response:
+    """Any other error, a bug: one line in the same two forms, naming nothing of the code (the
+    traceback goes to the server's log)."""
+    return error(500, "internal error of the server", request)
+
+
 def _secret(request: Request) -> str | None:
     m = BEARER.fullmatch(request.headers.get("authorization", "").strip())
     return m.group(1) if m else None
@@ -113,8 +119,8 @@ def create_app(engine: Engine, thresholds: Thresholds | None = None, max_bytes: 
                     return view(session, request, project)
                 except validate.Refused as e:
                     return error(400, str(e), request)
-                except LookupError as e:  # a view's "no such ..."
-                    return error(404, str(e.args[0]), request)
+                except queries.NotFound as e:  # a view's "no such ..."
+                    return error(404, str(e), request)
         return endpoint
 
     async def upload(request: Request) -> Response:
@@ -176,19 +182,21 @@ def create_app(engine: Engine, thresholds: Thresholds | None = None, max_bytes: 
                              "runs": [run_json(r, project.name) for r in runs]})
 
     def _run(session, request, project) -> Run | None:
-        return session.scalar(select(Run).where(Run.project_id == project.id, Run.id == request.path_params["run_id"])
-                              .options(*RUN_LOADS))
+        run_id = request.path_params["run_id"]
+        if run_id >= validate.MAX_INT:  # beyond the id column: the database would overflow, not miss
+            raise validate.Refused(f"run id from 1 to {validate.MAX_INT - 1}")
+        return session.scalar(select(Run).where(Run.project_id == project.id, Run.id == run_id).options(*RUN_LOADS))
 
     def api_run(session, request, project):
         run = _run(session, request, project)
         if run is None:
-            raise LookupError("no such run")
+            raise queries.NotFound("no such run")
         return JSONResponse(run_json(run, project.name))
 
     def api_results(session, request, project):
         run = _run(session, request, project)
         if run is None:
-            raise LookupError("no such run")
+            raise queries.NotFound("no such run")
         blob = session.get(Blob, run.blob_sha256)
         return Response(blob.data, media_type="application/x-netcdf",
                         headers={"Content-Disposition": f'attachment; filename="{run.run_key}.nc"'})
@@ -242,4 +250,4 @@ def create_app(engine: Engine, thresholds: Thresholds | None = None, max_bytes: 
     ]
     schema = openapi.schema(routes)
     routes.append(Route("/api/v1/openapi.json", lambda request: JSONResponse(schema)))
-    return Starlette(routes=routes, exception_handlers={HTTPException: _http_error})
+    return Starlette(routes=routes, exception_handlers={HTTPException: _http_error, Exception: _server_error})

@@ -35,6 +35,7 @@ from sqlalchemy.orm import Session
 from ..gates import bound_kind, bound_text
 from . import svg
 from .model import Branch, Commit, Machine, Run
+from .queries import NotFound
 from .series import bound_lines, gate_spec, run_url
 from .validate import Refused
 
@@ -118,12 +119,12 @@ def pick(session: Session, project_id: int, branch: str, machine: str, commit: s
     else:
         b = session.scalar(select(Branch).where(Branch.project_id == project_id, Branch.name == branch))
     if b is None:
-        raise LookupError(f"no branch {branch or 'main'!r} with runs")
+        raise NotFound(f"no branch {branch or 'main'!r} with runs")
     on_branch = newest.where(Run.branch_id == b.id)
     m = (session.scalar(select(Machine).where(Machine.name == machine)) if machine
          else getattr(session.scalar(on_branch), "machine", None))
     if m is None:
-        raise LookupError(f"no machine {machine!r}")
+        raise NotFound(f"no machine {machine!r}")
     on_machine = on_branch.where(Run.machine_id == m.id)
     if commit:
         if not re.fullmatch(r"[0-9a-f]{4,64}|unknown", commit):
@@ -131,7 +132,7 @@ def pick(session: Session, project_id: int, branch: str, machine: str, commit: s
         on_machine = on_machine.join(Commit, Run.commit_id == Commit.id).where(Commit.hash.startswith(commit))
     run = session.scalar(on_machine)
     if run is None:
-        raise LookupError(f"no run on branch {b.name!r} and machine {m.name!r}" + (f" at {commit!r}" if commit else ""))
+        raise NotFound(f"no run on branch {b.name!r} and machine {m.name!r}" + (f" at {commit!r}" if commit else ""))
     return b, m, run.commit
 
 

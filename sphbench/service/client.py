@@ -82,7 +82,8 @@ def _answer(raw: bytes, status: int) -> Reply:
 def _message(e: urllib.error.HTTPError) -> str:
     raw = e.read()
     try:
-        return str(json.loads(raw)["error"])
+        message = str(json.loads(raw)["error"])
+        return f"HTTP {e.code}: {message}" if e.code >= 500 else message
     except (ValueError, KeyError, TypeError):
         return f"HTTP {e.code}: {raw[:200].decode(errors='replace').strip() or e.reason}"
 

@@ -8,6 +8,11 @@ from sqlalchemy.orm import Session
 from .model import Run, Solver
 
 
+class NotFound(Exception):
+    """No such project, run, case, branch or machine: a 404 whose message is this one line
+    (any other error of a view, a KeyError or IndexError among them, is a bug and a 500)."""
+
+
 def latest_ids(project_id: int):
     """The ids of the newest run of each branch, case, machine and solver name of a project.
 

@@ -14,6 +14,7 @@ from .model import Run
 from .validate import NAME, Refused
 
 CASE_PER_PAGE, CASE_MAX_PER_PAGE = 500, 5000   # runs of a case on one page: its points over commits
+MAX_PAGE = 10**6   # the offset (page - 1) * per_page must fit the database's 64-bit integers
 
 
 def paging(request, per_page: int, most: int) -> tuple[int, int]:
@@ -22,8 +23,8 @@ def paging(request, per_page: int, most: int) -> tuple[int, int]:
         per_page = int(request.query_params.get("per_page", per_page))
     except ValueError:
         raise Refused("page and per_page must be whole numbers") from None
-    if page < 1 or not 1 <= per_page <= most:
-        raise Refused(f"page from 1, per_page from 1 to {most}")
+    if not 1 <= page <= MAX_PAGE or not 1 <= per_page <= most:
+        raise Refused(f"page from 1 to {MAX_PAGE}, per_page from 1 to {most}")
     return page, per_page
 
 
@@ -40,7 +41,7 @@ def page_case(loads):
     def view(session, request, project):
         name, page, per_page, total, sets = _case(session, request, project, loads)
         if total == 0:
-            raise LookupError(f"no completed run of case {name!r} in project {project.name!r}")
+            raise queries.NotFound(f"no completed run of case {name!r} in project {project.name!r}")
         return HTMLResponse(pages.case(project.name, name, sets, series.figures, total, page, page * per_page < total))
     return view
 
