@@ -85,27 +85,27 @@ def postgres():
     if not (INITDB.exists() and PG_CTL.exists()):
         pytest.skip(f"PostgreSQL is not installed here ({INITDB} and {PG_CTL} are absent)")
     root = Path(tempfile.mkdtemp(prefix="sphbench-pg-"))
-    as_pg = []
-    if os.geteuid() == 0:
-        shutil.chown(root, "postgres")
-        as_pg = ["runuser", "-u", "postgres", "--"]
-
-    def pg(*args):
-        done = subprocess.run([*as_pg, *map(str, args)], capture_output=True, text=True)
-        assert done.returncode == 0, f"{args[0]}: {done.stdout}{done.stderr}"
-
-    pg(INITDB, "-D", root / "data", "-A", "trust", "-U", "sphbench", "-E", "UTF8", "--no-sync")
-    pg(PG_CTL, "-D", root / "data", "-l", root / "log", "-w", "-o",
-       f"-k {root} -c listen_addresses='' -c fsync=off -c max_connections=100", "start")
-    import psycopg
-
-    def new_database() -> str:
-        name = f"t_{uuid.uuid4().hex[:12]}"
-        with psycopg.connect(host=str(root), user="sphbench", dbname="postgres", autocommit=True) as conn:
-            conn.execute(f"CREATE DATABASE {name}")  # a name made here, not input
-        return f"postgresql+psycopg://sphbench@/{name}?host={root}"
-
+    as_pg = ["runuser", "-u", "postgres", "--"] if os.geteuid() == 0 else []
+    # from here on, whatever fails (chown, initdb, pg_ctl, the import) leaves no server running
     try:
+        if as_pg:
+            shutil.chown(root, "postgres")
+
+        def pg(*args):
+            done = subprocess.run([*as_pg, *map(str, args)], capture_output=True, text=True)
+            assert done.returncode == 0, f"{args[0]}: {done.stdout}{done.stderr}"
+
+        pg(INITDB, "-D", root / "data", "-A", "trust", "-U", "sphbench", "-E", "UTF8", "--no-sync")
+        pg(PG_CTL, "-D", root / "data", "-l", root / "log", "-w", "-o",
+           f"-k {root} -c listen_addresses='' -c fsync=off -c max_connections=100", "start")
+        import psycopg
+
+        def new_database() -> str:
+            name = f"t_{uuid.uuid4().hex[:12]}"
+            with psycopg.connect(host=str(root), user="sphbench", dbname="postgres", autocommit=True) as conn:
+                conn.execute(f"CREATE DATABASE {name}")  # a name made here, not input
+            return f"postgresql+psycopg://sphbench@/{name}?host={root}"
+
         yield new_database
     finally:
         subprocess.run([*as_pg, str(PG_CTL), "-D", str(root / "data"), "-w", "-m", "fast", "stop"], capture_output=True)
@@ -173,16 +173,24 @@ class Program:
         self.db = url
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
+        # its output to a file, not a pipe: a pipe nobody reads fills and blocks the server
+        self.log = tempfile.TemporaryFile("w+")
         self.proc = subprocess.Popen([str(PROGRAM), "server", "--db", url, "--port", str(self.port), *extra],
-                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                                     stdout=self.log, stderr=subprocess.STDOUT, text=True)
         deadline = time.monotonic() + 60
         while True:
             try:
                 urllib.request.urlopen(self.url + "/api/v1/projects", timeout=5).read()
                 return
             except OSError:
-                assert self.proc.poll() is None and time.monotonic() < deadline, self.proc.communicate()
+                if self.proc.poll() is not None or time.monotonic() > deadline:
+                    self.kill()  # before reading its output: a live server would never end it
+                    raise AssertionError(f"sphbench server did not start: {self.output()}") from None
                 time.sleep(0.1)
+
+    def output(self) -> str:
+        self.log.seek(0)
+        return self.log.read()
 
     def token(self, project: str) -> str:
         done = subprocess.run([str(PROGRAM), "server", "--db", self.db, "token", "create", project],
@@ -192,12 +200,16 @@ class Program:
 
     def kill(self) -> None:
         self.proc.kill()
-        self.proc.communicate(timeout=30)
+        self.proc.wait(timeout=30)
 
     def stop(self) -> None:
         if self.proc.poll() is None:
             self.proc.send_signal(signal.SIGTERM)
-            self.proc.communicate(timeout=30)
+            try:
+                self.proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                self.kill()
+        self.log.close()
 
 
 def file_variants(source: Path, n: int) -> list[tuple[str, bytes]]:

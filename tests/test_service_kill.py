@@ -41,9 +41,9 @@ def _rows(db_url: str, run_key: str) -> dict[str, int]:
 def test_a_server_killed_mid_upload_keeps_nothing_of_it_and_takes_it_whole_after_a_restart(db_url, real_run):
     (before_key, before), (key, data) = file_variants(real_run, 2)
     server = Program(db_url)
-    token = server.token("p")
     sock = None
     try:
+        token = server.token("p")
         assert client.post(server.url, "p", token, before, "main", "abcdef12").kind == "stored"
         sock = _half_sent(server.url, token, data)
         time.sleep(0.5)  # the server holds the connection and waits for the rest of the body

@@ -109,8 +109,10 @@ def test_the_server_program_starts_on_an_empty_folder_and_stops_on_sigterm(tmp_p
     assert listed.returncode == 0 and "demo" in listed.stdout and " live " in listed.stdout
 
     port = free_port()
-    proc = subprocess.Popen([str(PROGRAM), "server", "--data", str(data), "--port", str(port)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    log = tmp_path / "server.log"  # a file, not a pipe: a pipe nobody reads fills and blocks the server
+    with open(log, "w") as sink:
+        proc = subprocess.Popen([str(PROGRAM), "server", "--data", str(data), "--port", str(port)],
+                                stdout=sink, stderr=subprocess.STDOUT, text=True)
     try:
         deadline = time.monotonic() + 60
         while True:
@@ -118,15 +120,23 @@ def test_the_server_program_starts_on_an_empty_folder_and_stops_on_sigterm(tmp_p
                 body = urllib.request.urlopen(f"http://127.0.0.1:{port}/api/v1/projects", timeout=5).read()
                 break
             except OSError:
-                assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+                if proc.poll() is not None or time.monotonic() > deadline:
+                    proc.kill()
+                    proc.wait(30)
+                    raise AssertionError(f"sphbench server did not start: {log.read_text()}") from None
                 time.sleep(0.2)
         assert json.loads(body) == {"projects": [{"name": "demo", "runs": 0}]}
         page = urllib.request.urlopen(f"http://127.0.0.1:{port}/projects/demo", timeout=5).read().decode()
         assert "No run stored yet" in page
     finally:
         proc.send_signal(signal.SIGTERM)
-        out, err = proc.communicate(timeout=30)
-    assert proc.returncode == 0 and f"on http://127.0.0.1:{port}/" in out and "stopped" in out, out + err
+        try:
+            proc.wait(30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(30)
+    out = log.read_text()
+    assert proc.returncode == 0 and f"on http://127.0.0.1:{port}/" in out and "stopped" in out, out
 
     taken = subprocess.run([str(PROGRAM), "server", "--data", str(data), "--thresholds", str(tmp_path / "none.toml")],
                            capture_output=True, text=True, timeout=120)
@@ -156,3 +166,11 @@ def test_the_index_query_reads_the_covering_index_and_sorts_only_its_groups(tmp_
     with Session(eng) as session:
         assert {(r.id,) for r in queries.latest(session, 1)} == newest  # the same runs as the plain grouping
     eng.dispose()
+
+
+def test_a_server_program_that_cannot_start_fails_its_fixture_with_its_output(tmp_path):
+    from service_support import Program
+
+    with pytest.raises(AssertionError, match="did not start") as e:
+        Program(f"sqlite:///{tmp_path / 'no' / 'such' / 'folder' / 'x.db'}")
+    assert "sqlite" in str(e.value).lower() or "database" in str(e.value).lower(), e.value
