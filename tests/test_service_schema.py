@@ -174,3 +174,13 @@ def test_a_server_program_that_cannot_start_fails_its_fixture_with_its_output(tm
     with pytest.raises(AssertionError, match="did not start") as e:
         Program(f"sqlite:///{tmp_path / 'no' / 'such' / 'folder' / 'x.db'}")
     assert "sqlite" in str(e.value).lower() or "database" in str(e.value).lower(), e.value
+
+
+def test_every_file_the_wheel_packages_for_the_service_exists():
+    import tomllib
+
+    root = Path(__file__).resolve().parents[1]
+    package_data = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]
+    patterns = package_data["sphbench.service"]
+    missing = [p for p in patterns if not list((root / "sphbench" / "service").glob(p))]
+    assert patterns and missing == []
