@@ -169,14 +169,15 @@ class Program:
     """The installed ``sphbench server`` as a process of its own over ``url`` (its own
     interpreter: a test's uploaders do not share its lock on Python)."""
 
-    def __init__(self, url: str, *extra: str):
+    def __init__(self, url: str, *extra: str, env: dict[str, str] | None = None):
         self.db = url
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
         # its output to a file, not a pipe: a pipe nobody reads fills and blocks the server
         self.log = tempfile.TemporaryFile("w+")
         self.proc = subprocess.Popen([str(PROGRAM), "server", "--db", url, "--port", str(self.port), *extra],
-                                     stdout=self.log, stderr=subprocess.STDOUT, text=True)
+                                     stdout=self.log, stderr=subprocess.STDOUT, text=True,
+                                     env={**os.environ, **(env or {})})
         deadline = time.monotonic() + 60
         while True:
             try:

@@ -1,10 +1,12 @@
 """A server killed mid-upload: the installed ``sphbench server`` receives the headers and half
-the body of an upload, is killed with SIGKILL (no handler runs, nothing is flushed), and is
+the body of an upload, or is inside the upload's database write (its run, metrics and verdicts
+inserted, not committed), is killed with SIGKILL (no handler runs, nothing is flushed), and is
 started again on the same database. No row of that run exists, the run stored before the kill
 is intact (SQLite's file passes its integrity check), and the same upload sent whole succeeds."""
 
 import signal
 import socket
+import threading
 import time
 from urllib.parse import urlsplit
 
@@ -64,3 +66,34 @@ def test_a_server_killed_mid_upload_keeps_nothing_of_it_and_takes_it_whole_after
         again.stop()
     rows = _rows(db_url, key)
     assert rows["runs"] == 1 and rows["metrics"] > 0 and rows["all runs"] == 2
+
+
+def test_a_server_killed_inside_the_database_write_leaves_no_row_of_the_run(db_url, real_run, tmp_path):
+    ((key, data),) = file_variants(real_run, 1)
+    marker = tmp_path / "inside-the-write"
+    server = Program(db_url, env={"SPHBENCH_TEST_PAUSE_FILE": str(marker)})
+    replies = []
+    sender = None
+    try:
+        token = server.token("p")
+        sender = threading.Thread(target=lambda: replies.append(
+            client.post(server.url, "p", token, data, "main", "abcdef12", tries=1, timeout=120)))
+        sender.start()
+        deadline = time.monotonic() + 60
+        while not marker.exists():  # the run is inserted; its transaction is open
+            assert time.monotonic() < deadline and server.proc.poll() is None, "the upload never reached the write"
+            time.sleep(0.05)
+        server.kill()
+        assert server.proc.returncode == -signal.SIGKILL
+    finally:
+        server.stop()
+        if sender is not None:
+            sender.join(60)
+    assert [r.kind for r in replies] == ["unreachable"]
+    assert _rows(db_url, key) == {"runs": 0, "metrics": 0, "all runs": 0}
+    again = Program(db_url)
+    try:
+        assert client.post(again.url, "p", token, data, "main", "abcdef12").kind == "stored"
+    finally:
+        again.stop()
+    assert _rows(db_url, key)["runs"] == 1

@@ -20,8 +20,10 @@ each statement is a round trip: the run, its metrics and its verdicts go in one
 
 from __future__ import annotations
 
+import os
 import threading
 import time
+from pathlib import Path
 from dataclasses import dataclass, field
 from datetime import datetime
 
@@ -154,6 +156,8 @@ def _store(conn: Connection, project_id: int, project: str, s: Sample, threshold
             conn.execute(insert(METRIC), [{"run_id": run_id, "name": k, "value": v} for k, v in s.metrics.items()])
         if verdicts:
             conn.execute(insert(VERDICT), [{"run_id": run_id, **v} for v in verdicts])
+    if PAUSE_FILE:
+        _pause()
     stored = thresholds_mod.RunView.of(run, id=run_id, solver=solver[1], machine=machine[1])
     alerts = []
     for row in thresholds_mod.evaluate(conn, stored, s, thresholds, project):
@@ -161,6 +165,17 @@ def _store(conn: Connection, project_id: int, project: str, s: Sample, threshold
         alerts.append(alert_json(thresholds_mod.AlertRow(id=conn.execute(insert(ALERT).returning(ALERT.c.id), row)
                                                     .scalar_one(), **row)))
     return Stored("stored", run_id, alerts), found
+
+
+# for a test only: with this set to a path, each upload, once its run, metrics and verdicts are
+# inserted and before its transaction commits, creates that file and sleeps a minute, so the
+# test can kill the server in the middle of the database write; unset, nothing happens
+PAUSE_FILE = os.environ.get("SPHBENCH_TEST_PAUSE_FILE", "")
+
+
+def _pause() -> None:
+    Path(PAUSE_FILE).touch()
+    time.sleep(60)
 
 
 def store(engine: Engine, project_id: int, project: str, sample: Sample, thresholds) -> Stored:
