@@ -273,3 +273,44 @@ def test_pages_of_runs_and_the_index_per_branch(server, real_run, tmp_path):
     page = get(f"{server.url}/projects/p")
     assert "branch main" in page and "branch feature/x" in page and "2 latest runs" in page
     assert get(f"{server.url}/api/v1/projects") == {"projects": [{"name": "p", "runs": 5}]}
+
+
+def test_every_read_route_of_a_private_project_is_a_404_without_its_live_token(server, real_run):
+    from sqlalchemy import select
+    from sqlalchemy.orm import Session
+    from starlette.routing import Route
+
+    from sphbench.service import tokens
+    from sphbench.service.app import create_app
+    from sphbench.service.model import Token
+
+    token = server.token("secret", private=True)
+    revoked = server.token("secret")
+    other = server.token("other")
+    with Session(server.engine) as session, session.begin():
+        tokens.revoke(session, session.scalar(select(Token.id).where(Token.sha256 == tokens.digest(revoked))))
+    reply = client.post(server.url, "secret", token, real_run.read_bytes(), "main", "abcdef12")
+    assert reply.kind == "stored"
+    run_id = get(f"{server.url}/api/v1/projects/secret/runs", token)["runs"][0]["id"]
+    values = {"project": "secret", "run_id": str(run_id), "case": "hydrostatic"}
+    query = {"compare": "?a=main&b=main"}
+    reads = [r for r in create_app(server.engine).routes
+             if isinstance(r, Route) and "{project}" in r.path and "GET" in (r.methods or ())]
+    assert len(reads) == 13
+    for route in reads:
+        path = route.path
+        for name, value in values.items():
+            path = path.replace("{" + name + "}", value).replace("{" + name + ":int}", value)
+        url = server.url + path + query.get(path.rsplit("/", 1)[-1], "")
+        for wrong in (None, other, revoked, "sbt_" + "x" * 43):
+            assert _status(url, wrong) == 404, (url, wrong)
+        assert _status(url, token) == 200, url
+
+
+def _status(url: str, token: str | None) -> int:
+    request = urllib.request.Request(url, headers={"Authorization": f"Bearer {token}"} if token else {})
+    try:
+        with urllib.request.urlopen(request, timeout=30) as r:
+            return r.status if r.read() else 0  # a 200 with a body
+    except urllib.error.HTTPError as e:
+        return e.code
