@@ -64,6 +64,25 @@ def test_a_case_page_draws_each_gated_metric_and_the_stepping_time_over_commits(
     assert fetch(f"{server.url}/projects/p/cases/nothing")[0] == 404
 
 
+def test_the_index_shows_each_parameter_set_of_a_case_on_its_own_row(server, real_run, tmp_path):
+    """``gate`` runs a convergence study's coarse resolutions beside the case's own: the newest
+    of them, a coarse run failing the gate meant for the finest, is not the case's verdict."""
+    token = server.token("p")
+    own = clone(real_run, tmp_path / "own")
+    with xr.open_dataset(real_run) as ds:
+        coarse_params = ds.attrs["parameters"].replace("particles_across = 10", "particles_across = 6")
+    assert coarse_params != ds.attrs["parameters"]
+    coarse = clone(real_run, tmp_path / "coarse", fail_gate="max_speed_ratio",  # the one gate the short run passes
+                   attrs={"parameters_digest": "0123456789abcdef", "parameters": coarse_params,
+                          "overrides": '[set]\n"resolution.particles_across" = 6\n'})
+    for path in (own, coarse):  # the coarse run last: the newest
+        assert client.post(server.url, "p", token, path.read_bytes(), "main", "abcdef12").kind == "stored"
+    index = fetch(f"{server.url}/projects/p")[2]
+    rows = re.findall(r"<tr><th><a [^>]*>hydrostatic</a><br><small>hydrostatic 2D (\d+) across[^<]*</small></th>"
+                      r"<td [^>]*>FAIL (\d) of 4", index)
+    assert sorted(rows) == [("10", "3"), ("6", "4")], index  # the case's own run keeps its row and verdict
+
+
 def test_compare_judges_two_branches_as_sphbench_compare_judges_their_folders(server, real_run, tmp_path):
     token = server.token("p")
     folders = _history(server, real_run, tmp_path, token)

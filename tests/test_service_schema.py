@@ -31,7 +31,7 @@ def test_the_migrations_build_the_schema_the_model_describes(db_url):
     assert schema.current(eng) is None
     schema.upgrade(eng)
     schema.upgrade(eng)  # at every start: a second time changes nothing
-    assert schema.current(eng) == "0003"
+    assert schema.current(eng) == "0004"
     with eng.connect() as conn:
         assert compare_metadata(MigrationContext.configure(conn), Base.metadata) == []
     eng.dispose()
@@ -67,7 +67,7 @@ def test_a_database_at_0001_upgrades_keeping_its_runs_and_then_takes_reruns_of_a
     with pytest.raises(IntegrityError), eng.begin() as conn:  # 0001: one run per run key
         _row(conn, "run", **{**run, "blob_sha256": "b" * 64})
     schema.upgrade(eng)
-    assert schema.current(eng) == "0003"
+    assert schema.current(eng) == "0004"
     with eng.begin() as conn:
         assert conn.execute(text("SELECT id, run_key, blob_sha256 FROM run")).all() == [(1, "abcd1234", "a" * 64)]
         assert conn.execute(text("SELECT value FROM metric WHERE run_id = 1")).scalar_one() == 0.02

@@ -97,8 +97,10 @@ class Run(Base):
     __table_args__ = (UniqueConstraint("project_id", "blob_sha256", name="uq_run_project_blob"),
                       Index("ix_run_series", "project_id", "branch_id", "case", "machine_id", "parameters_digest"),
                       Index("ix_run_run_key", "project_id", "run_key"),
-                      # the index page's latest run per branch, case, machine and solver, from the index alone
-                      Index("ix_run_latest", "project_id", "branch_id", "case", "machine_id", "solver_id", "id"))
+                      # the index page's latest run per branch, case, machine, parameter set and solver, from
+                      # the index alone
+                      Index("ix_run_latest", "project_id", "branch_id", "case", "machine_id", "parameters_digest",
+                            "solver_id", "id"))
     id: Mapped[int] = mapped_column(primary_key=True)
     project_id: Mapped[int] = mapped_column(ForeignKey("project.id"), index=True)
     case: Mapped[str] = mapped_column(String(100), index=True)

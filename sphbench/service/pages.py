@@ -68,7 +68,7 @@ def projects(rows: list[tuple[str, int]]) -> str:
 
 
 def index(project: str, latest: list[Run], alerts_count: int) -> str:
-    """One table per branch: a row per case, a column per solver and machine."""
+    """One table per branch: a row per case and parameter set (its label), a column per solver and machine."""
     by_branch: dict[str, list[Run]] = {}
     for run in latest:
         by_branch.setdefault(run.branch.name, []).append(run)
@@ -77,20 +77,21 @@ def index(project: str, latest: list[Run], alerts_count: int) -> str:
     for branch in sorted(by_branch):
         runs = by_branch[branch]
         columns = sorted({(r.solver.name, r.machine.name) for r in runs})
-        cells = {(r.case, r.solver.name, r.machine.name): r for r in runs}
+        cells = {(r.case, r.label, r.solver.name, r.machine.name): r for r in runs}
         head = "".join(f"<th>{escape(s)}<br><small>on {escape(m)}</small></th>" for s, m in columns)
         rows = []
-        for case in sorted({r.case for r in runs}):
+        for case, label in sorted({(r.case, r.label) for r in runs}):
             tds = []
             for s, m in columns:
-                r = cells.get((case, s, m))
+                r = cells.get((case, label, s, m))
                 if r is None:
                     tds.append('<td class="none">not run</td>')
                     continue
                 css, words = verdict(r)
                 tds.append(f'<td class="{css}" title="{escape(r.label)}, run {escape(r.run_key)}">{escape(words)}<br>'
                            f"<small>{escape(r.commit.hash[:10])} {escape(r.commit.date[:10])}</small></td>")
-            rows.append(f'<tr><th><a href="{_case_href(project, case)}">{escape(case)}</a></th>{"".join(tds)}</tr>')
+            rows.append(f'<tr><th><a href="{_case_href(project, case)}">{escape(case)}</a><br>'
+                        f'<small>{escape(label)}</small></th>{"".join(tds)}</tr>')
         p, b = quote(project, safe=""), quote(branch, safe="")
         versus = "" if branch == "main" or "main" not in by_branch else (
             f' <small><a href="/projects/{p}/compare?a=main&amp;b={b}">compare with main</a></small>')
