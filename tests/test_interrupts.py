@@ -85,3 +85,31 @@ def test_two_processes_share_one_out_folder(tmp_path):
 def test_a_run_in_progress_is_running_not_incomplete(tmp_path):
     d = store.new_run(tmp_path, "hydrostatic", "reference", "k" * 20, {"tags": []})
     assert store.read(d).status.startswith(f"running (pid {os.getpid()}")
+
+
+def test_a_signal_surfacing_in_compiled_code_outside_the_solver_still_ends_the_run_as_interrupted(tmp_path,
+                                                                                                monkeypatch):
+    """A signal landing while numba loads a function from its cache (the watchdog's distance
+    function) comes back as ``SystemError: ... returned a result with an exception set``: the
+    run ends as interrupted with its results written, not as an internal error."""
+    from sphbench import case as case_mod, runner
+
+    seen = []
+
+    def watchdog(frame, scene, scale=None):
+        seen.append(frame.time)
+        if len(seen) == 2:
+            try:
+                raise runner.Interrupted(signal.SIGTERM)
+            except runner.Interrupted as e:
+                raise SystemError("CPUDispatcher(<function _box_phi_many>) returned a result with an exception set") from e
+        return None
+
+    monkeypatch.setattr(runner, "watchdog", watchdog)
+    case = case_mod.load("hydrostatic", ["resolution.particles_across=10", "time.end=0.2", "time.outputs=4"])
+    with pytest.raises(runner.Interrupted) as caught:
+        runner.run_case(case, out=tmp_path, progress=False)
+    outcome = caught.value.outcome
+    assert caught.value.signum == signal.SIGTERM and outcome.status.startswith("interrupted by SIGTERM at t = ")
+    with xr.open_dataset(outcome.results_path) as ds:
+        assert ds.attrs["status"] == outcome.status
