@@ -43,27 +43,42 @@ def _case_file(attrs: dict, overrides: dict) -> Case | None:
         return None
 
 
+def _stored_differences(attrs: dict) -> list[str]:
+    """The run's own ``--set`` overrides, where no case file says what it differs from."""
+    stored = tomllib.loads(attrs.get("overrides") or "").get("set", {})
+    return [f"{k}={_text(v)}" for k, v in stored.items() if k.split(".")[0] != "gates" and k not in SPOKEN]
+
+
 def _differences(attrs: dict, params: dict) -> list[str]:
     dimension = params.get("dimension")
     ref = _case_file(attrs, {"dimension": dimension} if dimension is not None else {})
     if ref is None:
-        stored = tomllib.loads(attrs.get("overrides") or "").get("set", {})
-        return [f"{k}={_text(v)}" for k, v in stored.items() if k.split(".")[0] != "gates" and k not in SPOKEN]
+        return _stored_differences(attrs)
     mine, theirs = _computed(params), _computed(tomllib.loads(ref.toml()))  # both as TOML gives them
     return [f"{k}={_text(mine.get(k, 'unset'))}" for k in sorted(mine.keys() | theirs.keys())
             if k not in SPOKEN and mine.get(k) != theirs.get(k)]
 
 
-def label(attrs: dict) -> str:
-    """``<case> <d>D <n> across[, key=value ...]`` from a run's results attributes."""
-    params = tomllib.loads(attrs.get("parameters") or "")
+def _spoken(attrs: dict, params: dict) -> str:
     words = [attrs.get("case", "?")]
     if "dimension" in params:
         words.append(f"{params['dimension']}D")
-    across = params.get("resolution", {}).get("particles_across")
-    if across is not None:
-        words.append(f"{across} across")
-    return ", ".join([" ".join(words), *_differences(attrs, params)])
+    resolution = params.get("resolution")
+    if isinstance(resolution, dict) and "particles_across" in resolution:
+        words.append(f"{resolution['particles_across']} across")
+    return " ".join(words)
+
+
+def label(attrs: dict) -> str:
+    """``<case> <d>D <n> across[, key=value ...]`` from a run's results attributes."""
+    params = tomllib.loads(attrs.get("parameters") or "")
+    return ", ".join([_spoken(attrs, params), *_differences(attrs, params)])
+
+
+def label_from_file(attrs: dict, params: dict) -> str:
+    """``label`` from the run's file alone, its stored ``--set`` overrides for the differences:
+    for a reader that opens no case file a run names (the results service)."""
+    return ", ".join([_spoken(attrs, params), *_stored_differences(attrs)])
 
 
 def at_case_defaults(attrs: dict) -> bool:

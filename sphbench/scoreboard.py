@@ -181,30 +181,28 @@ class Entry:
     def stable(self) -> bool:
         return all(not r.status.startswith("unstable") for r in self.runs)
 
-    @property
-    def time_to_pass(self) -> Reach:
-        """The largest time over the gated metrics: when every gate holds."""
-        gated = [r for m, r in self.reach.items() if m not in self.reported]
+    def _to_pass(self, reach: dict[str, Reach]) -> Reach:
+        """The largest of ``reach``'s times over the gated metrics: when every gate holds."""
+        gated = [r for m, r in reach.items() if m not in self.reported]
         if self.refused:
             return Reach(math.nan, NOT_REACHED)
         if not gated:
             return Reach(math.nan, NO_GATE)
-        if any(r.state == NOT_REACHED for r in gated):
-            return Reach(math.nan, NOT_REACHED)
-        worst = max(gated, key=lambda r: r.cost)
+        for state in (NOT_REPORTED, NOT_REACHED):
+            if any(r.state == state for r in gated):
+                return Reach(math.nan, state)
         state = AT_COARSEST if all(r.state == AT_COARSEST for r in gated) else REACHED
-        return Reach(worst.cost, state)
+        return Reach(max(r.cost for r in gated), state)
+
+    @property
+    def time_to_pass(self) -> Reach:
+        """The run time at which every gate holds."""
+        return self._to_pass(self.reach)
 
     @property
     def stepping_to_pass(self) -> Reach:
         """As ``time_to_pass``, in stepping time (compile and start-up excluded)."""
-        gated = [r for m, r in self.reach_stepping.items() if m not in self.reported]
-        if any(r.state == NOT_REPORTED for r in gated):
-            return Reach(math.nan, NOT_REPORTED)
-        if self.refused or not gated or any(r.state == NOT_REACHED for r in gated):
-            return Reach(math.nan, NOT_REACHED if gated or self.refused else NO_GATE)
-        state = AT_COARSEST if all(r.state == AT_COARSEST for r in gated) else REACHED
-        return Reach(max(r.cost for r in gated), state)
+        return self._to_pass(self.reach_stepping)
 
     @property
     def finest(self) -> SweepRun | None:
@@ -231,8 +229,7 @@ class Entry:
             return "refused", "refused"
         finest = self.finest
         if finest is not None and finest.status != "completed":
-            word = finest.status.split(":")[0]
-            return word, word
+            return self.verdict, self.verdict  # the status word
         t = self.time_to_pass
         if t.state == NO_GATE:
             return "no gate", NO_GATE
@@ -324,18 +321,17 @@ def run_scoreboard(cases: list[str] | None = None, contenders: list[Contender] |
     contenders = default_contenders() if contenders is None else contenders
     if not contenders:
         raise CaseError("no solver to put on the scoreboard")
-    labels = [c.label for c in contenders]
-    if len(set(labels)) != len(labels):
-        raise CaseError(f"--solvers names a solver twice: {', '.join(labels)}")
+    label_of = {c.spec: c.label for c in contenders}
+    if len(set(label_of.values())) != len(contenders):
+        raise CaseError(f"--solvers names a solver twice: {', '.join(c.label for c in contenders)}")
     entries = []
     for name in names:
         across = resolutions_for(name, resolutions)
         sets = [f"{SPACING_KEY}={','.join(map(str, across))}"]
         groups = []
         for k in range(max(1, repeat)):
-            labels = {c.spec: c.label for c in contenders}
             each = None if on_run is None else (
-                lambda r, n, total, name=name: on_run(name, dataclasses.replace(r, solver=labels[r.solver]), n, total))
+                lambda r, n, total, name=name: on_run(name, dataclasses.replace(r, solver=label_of[r.solver]), n, total))
             groups.append(run_sweep(name, sets, ",".join(c.spec for c in contenders), out, force=k > 0,
                                     console=console, progress=progress, on_run=each, **execution))
         runs = median_runs(groups) if repeat > 1 else groups[0]

@@ -1,8 +1,8 @@
 """The scoreboard's page: one self-contained HTML file (inline CSS and SVG, no script).
 
 Per solver a row of verdicts and times to pass across the cases; per case a plot of each gated
-metric against run time (wall less compile), one curve per solver with the gate's bound drawn, and the
-time each solver takes to reach each bound. The machine, the thread counts and the solvers'
+metric against run time (wall less compile), one curve per solver with the gate's bound drawn,
+and the time each solver takes to reach each bound. The machine, the thread counts and the solvers'
 versions head the page.
 """
 
@@ -50,11 +50,13 @@ def versions(entries) -> dict[str, set]:
 
 
 def _plot(case: str, metric: str, spec: dict, entries) -> str:
-    """The metric against run time (``scoreboard.run_time``), one curve per solver, and the bound: |value| on log axes for
-    a one-sided bound; the signed value against log time between an interval's two bounds."""
+    """The metric against run time (``scoreboard.run_time``), one curve per solver, and the
+    bound: |value| on log axes for a one-sided bound; the signed value against log time between
+    an interval's two bounds."""
     kind = bound_kind(spec)
     interval = kind == "within"
-    fig, ax = _axes("run time, wall less compile (s)", metric if interval else f"|{metric}|", f"{case}: {metric} against cost")
+    fig, ax = _axes("run time, wall less compile (s)", metric if interval else f"|{metric}|",
+                    f"{case}: {metric} against cost")
     drawn = False
     for e in entries:
         pts = [(run_time(r), r.metrics[metric] if interval else abs(r.metrics[metric])) for r in e.runs
@@ -122,8 +124,9 @@ def write_page(entries, out: Path) -> Path:
     stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     body = [f"<h1>sphbench scoreboard</h1><p class=\"meta\">sphbench {_esc(__version__)}, {_esc(stamp)}, "
             f"{_esc(machine())}</p>",
-            "<p>The run time (wall time less compiling) each solver takes to pass every gated metric of each case, interpolated along "
-            "its runs at three resolutions; 'not reached' when its finest run fails a gate.</p>",
+            "<p>The run time (wall time less compiling) each solver takes to pass every gated metric of each "
+            "case, interpolated along its runs at three resolutions; 'not reached' when its finest run fails a "
+            "gate.</p>",
             _matrix(entries, cases),
             "<ul>" + "".join(f"<li>{_esc(s)}: {_esc('; '.join(sorted(v)))}</li>" for s, v in solver_versions.items()) + "</ul>"]
     body += [_case_section(c, [e for e in entries if e.case == c]) for c in cases]

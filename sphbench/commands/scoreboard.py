@@ -22,8 +22,8 @@ def add_parser(sub):
                                     "(default: every installed solver, one per scheme) at three resolutions (default: "
                                     "the case's convergence study, else half, three quarters and all of its default), "
                                     "reusing stored runs with the same run key; then, from each error-cost curve, the "
-                                    "run time (wall less compile) at which each gated metric meets its bound (interpolated on the log-log "
-                                    "curve; 'not reached' when the finest run fails) and the time to pass every gate. "
+                                    "run time (wall less compile) at which each gated metric meets its bound "
+                                    "(interpolated on the log-log curve; 'not reached' when the finest run fails) and the time to pass every gate. "
                                     "Writes scoreboard.html into --out. Exit status: 0 the table was made (whatever "
                                     "the verdicts), 2 bad input, 3 nothing to put on it.")
     sb.add_argument("cases", nargs="*", help="case names (default: every case tagged 'standard')")

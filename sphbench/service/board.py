@@ -41,7 +41,7 @@ from .validate import Refused
 
 MAX_RUNS = 5000
 SPACING_KEY = "resolution.particles_across"   # sphbench.sweep's, as the runs' overrides name it
-ACROSS = re.compile(r"\S+(?: \d+D)? (\d+) across(?:,|$)")   # validate.label's words
+ACROSS = re.compile(r"\S+(?: \d+D)? (\d+) across(?:,|$)")   # labels.label's words
 
 
 @dataclass

@@ -77,8 +77,10 @@ WRITER = (select(Project.id, Token.sha256, Project.name).join(Project)
 
 
 def writable(conn, project_name: str, secret: str | None) -> int | None:
-    """The id of ``project_name`` when ``secret`` is a live token of it (as ``check``, in one
-    statement built once: it runs before every upload)."""
+    """The id of ``project_name`` when ``secret`` is a live token of it, in one statement built
+    once (it runs before every upload). The lookup is by the hash of the secret (never by the
+    secret), and the stored hash is compared once more in constant time, so no comparison's
+    duration depends on how much of a guess was right."""
     if not secret:
         return None
     presented = digest(secret)
@@ -92,15 +94,5 @@ def writable(conn, project_name: str, secret: str | None) -> int | None:
 
 
 def check(session: Session, project_name: str, secret: str | None) -> bool:
-    """Whether ``secret`` is a live token of ``project_name``. The lookup is by the hash of
-    the secret (never by the secret), and the stored hash is compared once more in constant
-    time, so no comparison's duration depends on how much of a guess was right."""
-    if not secret:
-        return False
-    presented = digest(secret)
-    row = session.execute(select(Token.sha256, Project.name).join(Project)
-                          .where(Token.sha256 == presented, Token.revoked.is_(None))).first()
-    if row is None:
-        return False
-    stored, owner = row
-    return hmac.compare_digest(stored.encode(), presented.encode()) and hmac.compare_digest(owner.encode(), project_name.encode())
+    """Whether ``secret`` is a live token of ``project_name`` (``writable``)."""
+    return writable(session.connection(), project_name, secret) is not None

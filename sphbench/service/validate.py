@@ -18,6 +18,8 @@ import threading
 import tomllib
 from dataclasses import dataclass
 
+from .. import labels
+
 MAX_BYTES = 64 * 2**20
 MAX_INT = 2**31   # an Integer column on PostgreSQL
 MAX_ATTR_CHARS = 256 * 1024   # a resolved case's parameters are a few kB
@@ -195,18 +197,9 @@ def label(attrs: dict, params: dict | None) -> str:
     (from ``params``, the parsed ``parameters``), and the stored ``--set`` overrides (read from
     the file alone: the server opens no case file named by an upload)."""
     overrides = _toml(attrs.get("overrides"))
-    if params is None or overrides is None:
+    if params is None or overrides is None or not isinstance(overrides.get("set", {}), dict):
         return attrs["case"]
-    stored = overrides.get("set", {})
-    words = [attrs["case"]]
-    if "dimension" in params:
-        words.append(f"{params['dimension']}D")
-    resolution = params.get("resolution")
-    if isinstance(resolution, dict) and "particles_across" in resolution:
-        words.append(f"{resolution['particles_across']} across")
-    shown = [f"{k}={v}" for k, v in stored.items()
-             if k.split(".")[0] != "gates" and k not in ("dimension", "resolution.particles_across")]
-    return ", ".join([" ".join(words), *shown])[:500]
+    return labels.label_from_file(attrs, params)[:500]
 
 
 def parse(data: bytes, branch: str, commit: str, commit_date: str = "") -> Sample:
