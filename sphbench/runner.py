@@ -269,14 +269,17 @@ def run_case(case: Case, solver_name: str = "reference", out: Path = Path("repor
         status = f"failed: {e}"
     except _Budget as e:
         status = f"failed: budget: {e}"
-    except BaseException as e:
-        # Ctrl-C or SIGTERM, also where it surfaced inside compiled code outside the solver (the
-        # watchdog's distance function loading from numba's cache) as a SystemError caused by it
+    except (KeyboardInterrupt, Interrupted) as e:
+        interrupted = e.signum if isinstance(e, Interrupted) else signal.SIGINT
+        status = _interrupted_status(interrupted, monitor.t)
+    except Exception as e:
+        # a signal arriving inside compiled code outside the solver (the watchdog's distance
+        # function loading from numba's cache) surfaces as a SystemError caused by it
         signalled = _signal_behind(e)
         if signalled is None:
             raise
         interrupted = signalled.signum if isinstance(signalled, Interrupted) else signal.SIGINT
-        status = f"interrupted by {signal.Signals(interrupted).name} at t = {monitor.t:.6g} s"
+        status = _interrupted_status(interrupted, monitor.t)
     finally:
         bar.close()
         if hasattr(solver, "close"):  # a solver that runs a process stops it, whatever ended the run
@@ -290,6 +293,10 @@ def run_case(case: Case, solver_name: str = "reference", out: Path = Path("repor
     if interrupted is not None:
         raise Interrupted(interrupted, outcome)
     return outcome
+
+
+def _interrupted_status(signum: int, t: float) -> str:
+    return f"interrupted by {signal.Signals(signum).name} at t = {t:.6g} s"
 
 
 def _finish(case, solver, ident, status, observer, frame, n, scene, wall0, run_dir) -> RunOutcome:
